@@ -1,0 +1,390 @@
+"""`Cave`: the free-space mesh of a generated cave, its passages, and fast vectorised queries.
+
+Queries take and return numpy arrays; nothing here loops over points in Python. Distances are
+in metres in the cave frame (origin at the foot of the skylight, z up).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+
+import networkx as nx
+import numpy as np
+import shapely
+import trimesh
+from scipy.spatial import cKDTree
+
+from caveswarm import __version__
+from caveswarm.cave.centerline import Passage
+from caveswarm.cave.rays import RayCaster
+from caveswarm.cave.spec import CaveSpec
+from caveswarm.errors import CaveswarmError, ConfigError
+
+MESH_FORMATS = (".glb", ".ply", ".obj", ".stl")
+# A slightly tilted "up": a ray exactly along z would graze vertical walls and shared edges.
+_UP = np.array([0.0123, 0.0371, 0.99923])
+_UP /= np.linalg.norm(_UP)
+# Centreline graph nodes are this far apart (metres); the passages keep the full resolution.
+GRAPH_STEP_M = 5.0
+
+
+@dataclass(eq=False)
+class Cave:
+    """A generated cave (see docs/cave_api.md for the full interface)."""
+
+    spec: CaveSpec
+    seed: int
+    mesh: trimesh.Trimesh
+    passages: list[Passage]
+    boulders: np.ndarray
+    base0: np.ndarray
+    base1: np.ndarray
+    rays: RayCaster = field(repr=False)
+
+    # -- construction -----------------------------------------------------------------------
+    @classmethod
+    def assemble(
+        cls,
+        spec: CaveSpec,
+        seed: int,
+        vertices: np.ndarray,
+        faces: np.ndarray,
+        passages: list[Passage],
+        boulders: np.ndarray,
+        ray_backend: str = "auto",
+    ) -> Cave:
+        mesh = trimesh.Trimesh(vertices, faces, process=False, validate=False)
+        clearance = spec.robot_clearance_m
+        base1 = np.array([0.0, 0.0, spec.robot_radius_m])
+        # Base 0 waits just inside the top rim of the shaft, in line of sight of the foot.
+        base0 = np.array(
+            [0.0, spec.skylight_radius_m - clearance, spec.skylight_depth_m - clearance]
+        )
+        return cls(
+            spec,
+            int(seed),
+            mesh,
+            passages,
+            boulders,
+            base0,
+            base1,
+            RayCaster(vertices, faces, ray_backend),
+        )
+
+    @property
+    def ray_backend(self) -> str:
+        return self.rays.backend
+
+    # -- derived structures (built on first use, then kept) ---------------------------------
+    @cached_property
+    def _samples(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, cKDTree]:
+        """All passage samples: points (S,3), passage id (S,), index within passage, 2D tree."""
+        pts = np.concatenate([p.points for p in self.passages])
+        pid = np.concatenate([np.full(len(p.station_m), k) for k, p in enumerate(self.passages)])
+        idx = np.concatenate([np.arange(len(p.station_m)) for p in self.passages])
+        return pts, pid, idx, cKDTree(pts[:, :2])
+
+    @cached_property
+    def _surface(self) -> tuple[cKDTree, np.ndarray, np.ndarray]:
+        """KD-tree over mesh vertices, and their incident faces in CSR form (start, faces)."""
+        faces = self.mesh.faces
+        order = np.argsort(faces.ravel(), kind="stable")
+        counts = np.bincount(faces.ravel(), minlength=len(self.mesh.vertices))
+        start = np.concatenate([[0], np.cumsum(counts)])
+        return cKDTree(self.mesh.vertices), start, order // 3
+
+    @cached_property
+    def centerline(self) -> nx.Graph:
+        """Passage centrelines as a graph: nodes every ~5 m and at junctions (see module doc)."""
+        g = nx.Graph()
+        node_of: list[dict[int, int]] = []
+        for k, p in enumerate(self.passages):
+            n = len(p.station_m)
+            stride = max(1, int(round(GRAPH_STEP_M / max(p.station_m[1] - p.station_m[0], 1e-9))))
+            keep = set(range(0, n, stride)) | {n - 1}
+            for q in self.passages:
+                if q.parent == k and q.junction_station_m is not None:
+                    keep.add(int(np.argmin(np.abs(p.station_m - q.junction_station_m))))
+            ids = {}
+            for i in sorted(keep):
+                nid = g.number_of_nodes()
+                ids[i] = nid
+                g.add_node(
+                    nid,
+                    station_m=float(p.station_m[i]),
+                    pos=p.points[i].copy(),
+                    width_m=float(p.width_m[i]),
+                    height_m=float(p.height_m[i]),
+                    passage=k,
+                )
+            order = sorted(ids)
+            for a, b in zip(order[:-1], order[1:], strict=True):
+                g.add_edge(ids[a], ids[b], length_m=float(p.station_m[b] - p.station_m[a]))
+            node_of.append(ids)
+        for k, p in enumerate(self.passages):
+            if p.parent is not None:
+                parent = self.passages[p.parent]
+                i = int(np.argmin(np.abs(parent.station_m - p.junction_station_m)))
+                a, b = node_of[p.parent][i], node_of[k][0]
+                g.add_edge(a, b, length_m=float(np.linalg.norm(parent.points[i] - p.points[0])))
+        return g
+
+    @cached_property
+    def footprint(self) -> shapely.Polygon:
+        """Plan outline of the passages at their widest level and the shaft (roughness ignored)."""
+        parts = [
+            shapely.LineString(p.floor[:, :2]).buffer(0.5 * float(p.width_m[0]), cap_style="flat")
+            for p in self.passages
+        ]
+        parts.append(shapely.Point(0.0, 0.0).buffer(self.spec.skylight_radius_m, 32))
+        out = shapely.union_all(parts)
+        if out.geom_type != "Polygon":
+            out = max(out.geoms, key=lambda g: g.area)
+        return out
+
+    # -- queries ----------------------------------------------------------------------------
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        """True where points lie in the free space (N,): the first surface hit along a ray is
+        seen from inside (outward normals face along the ray)."""
+        pts = np.asarray(points, np.float64).reshape(-1, 3)
+        d = np.broadcast_to(_UP, pts.shape)
+        dist, face = self.rays.first_hit(pts, d)
+        hit = face >= 0
+        out = np.zeros(len(pts), dtype=bool)
+        out[hit] = self.mesh.face_normals[face[hit]] @ _UP > 0.0
+        return out
+
+    def locate(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Nearest passage, station (m) along it and signed lateral offset (m, left positive)."""
+        pts = np.asarray(points, np.float64).reshape(-1, 3)
+        spts, pid, idx, tree = self._samples
+        _, k = tree.query(pts[:, :2])
+        station = np.empty(len(pts))
+        offset = np.empty(len(pts))
+        for p_id, p in enumerate(self.passages):
+            sel = pid[k] == p_id
+            if not sel.any():
+                continue
+            i = idx[k[sel]]
+            rel = pts[sel] - p.points[i]
+            station[sel] = p.station_m[i] + np.einsum("ij,ij->i", rel, p.tangent[i])
+            offset[sel] = np.einsum("ij,ij->i", rel, p.normal[i])
+        return station, offset, pid[k]
+
+    def _vertical(self, xy: np.ndarray, sign: float) -> np.ndarray:
+        xy = np.asarray(xy, np.float64).reshape(-1, 2)
+        spts, _, _, tree = self._samples
+        _, k = tree.query(xy)
+        origin = np.concatenate([xy, spts[k, 2:3]], axis=1)
+        inside = self.contains(origin)
+        d = np.tile([0.0, 0.0, sign], (len(xy), 1))
+        dist, _ = self.rays.first_hit(origin, d)
+        z = origin[:, 2] + sign * dist
+        z[~inside | ~np.isfinite(dist)] = np.nan
+        return z
+
+    def floor_z(self, xy: np.ndarray) -> np.ndarray:
+        """Height of the floor (boulders included) under plan points (N,2); NaN off the cave."""
+        return self._vertical(xy, -1.0)
+
+    def ceiling_z(self, xy: np.ndarray) -> np.ndarray:
+        """Height of the ceiling (the lid, in the shaft) over plan points; NaN off the cave."""
+        return self._vertical(xy, 1.0)
+
+    def clearance(self, points: np.ndarray, k: int = 12) -> np.ndarray:
+        """Signed distance (m) to the nearest cave surface: positive inside the free space.
+
+        Exact point-to-triangle distances over the faces around the `k` nearest mesh vertices.
+        """
+        pts = np.asarray(points, np.float64).reshape(-1, 3)
+        tree, start, incident = self._surface
+        verts, faces = self.mesh.vertices, self.mesh.faces
+        out = np.empty(len(pts))
+        for lo in range(0, len(pts), 8192):
+            p = pts[lo : lo + 8192]
+            _, vi = tree.query(p, k=min(k, len(verts)))
+            vi = vi.reshape(len(p), -1)
+            # Candidate faces of each point: all faces incident to its nearest vertices (CSR).
+            n_inc = (start[vi + 1] - start[vi]).sum(axis=1)
+            owner = np.repeat(np.arange(len(p)), n_inc)
+            first = np.repeat(start[vi.ravel()], start[vi.ravel() + 1] - start[vi.ravel()])
+            run = np.arange(first.size) - np.repeat(
+                np.concatenate([[0], np.cumsum(start[vi.ravel() + 1] - start[vi.ravel()])[:-1]]),
+                start[vi.ravel() + 1] - start[vi.ravel()],
+            )
+            cand = incident[first + run]
+            d2 = _point_triangle_dist2(p[owner], verts[faces[cand]])
+            best = np.full(len(p), np.inf)
+            np.minimum.at(best, owner, d2)
+            out[lo : lo + 8192] = np.sqrt(best)
+        return np.where(self.contains(pts), out, -out)
+
+    def occluded(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """True where the segment a->b is blocked by the cave (line of sight), (N,)."""
+        return self.rays.occluded(a, b)
+
+    def first_hit(
+        self, origins: np.ndarray, directions: np.ndarray, max_dist_m: float | np.ndarray = np.inf
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Distance (m) and face of the first surface hit along unit directions (inf, -1: none)."""
+        return self.rays.first_hit(origins, directions, max_dist_m)
+
+    def floor_point(
+        self, station_m: np.ndarray | float, passage: int = 0, offset_m: np.ndarray | float = 0.0
+    ) -> np.ndarray:
+        """Points (N,3) on the floor (boulders included) at stations and offsets of a passage."""
+        if not 0 <= passage < len(self.passages):
+            raise ConfigError("passage", passage, f"must be in [0, {len(self.passages) - 1}]")
+        p = self.passages[passage]
+        s = np.atleast_1d(np.asarray(station_m, np.float64))
+        off = np.broadcast_to(np.asarray(offset_m, np.float64), s.shape)
+        x = np.interp(s, p.station_m, p.floor[:, 0])
+        y = np.interp(s, p.station_m, p.floor[:, 1])
+        i = np.clip(np.searchsorted(p.station_m, s), 0, len(p.station_m) - 1)
+        xy = np.stack([x, y], axis=1) + off[:, None] * p.normal[i, :2]
+        return np.concatenate([xy, self.floor_z(xy)[:, None]], axis=1)
+
+    # -- summary ----------------------------------------------------------------------------
+    def summary(self) -> dict[str, float]:
+        """Headline figures: passage lengths, volume, wall area, faces, minimum clearance."""
+        pts = np.concatenate([p.points for p in self.passages])
+        return {
+            "main_length_m": self.passages[0].length_m,
+            "total_passage_m": float(sum(p.length_m for p in self.passages)),
+            "branches": len(self.passages) - 1,
+            "boulders": len(self.boulders),
+            "volume_m3": float(self.mesh.volume),
+            "wall_area_m2": float(self.mesh.area),
+            "faces": len(self.mesh.faces),
+            "min_clearance_m": float(self.clearance(pts).min()),
+        }
+
+    # -- io ---------------------------------------------------------------------------------
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the mesh (.glb .ply .obj .stl) and a `<path>.json` sidecar, atomically."""
+        path = Path(path)
+        if path.suffix.lower() not in MESH_FORMATS:
+            raise ConfigError("output", str(path), f"mesh suffix must be one of {MESH_FORMATS}")
+        sidecar = path.with_name(path.name + ".json")
+        meta = {
+            "caveswarm_version": __version__,
+            "seed": self.seed,
+            "spec": self.spec.to_dict(),
+            "base0": self.base0.tolist(),
+            "base1": self.base1.tolist(),
+            "boulders": self.boulders.tolist(),
+            "passages": [_passage_to_json(p) for p in self.passages],
+        }
+        _atomic_write(path, lambda f: self.mesh.export(f, file_type=path.suffix[1:].lower()))
+        _atomic_write(sidecar, lambda f: f.write(json.dumps(meta).encode()))
+        return path
+
+
+def _passage_to_json(p: Passage) -> dict[str, object]:
+    return {
+        "station_m": p.station_m.tolist(),
+        "floor": p.floor.tolist(),
+        "points": p.points.tolist(),
+        "tangent": p.tangent.tolist(),
+        "normal": p.normal.tolist(),
+        "width_m": p.width_m.tolist(),
+        "height_m": p.height_m.tolist(),
+        "parent": p.parent,
+        "junction_station_m": p.junction_station_m,
+    }
+
+
+def _atomic_write(path: Path, write) -> None:
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    try:
+        with open(tmp, "wb") as f:
+            write(f)
+        os.replace(tmp, path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise ConfigError("output", str(path), f"cannot be written ({exc.strerror})") from None
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def load_cave(path: str | os.PathLike, ray_backend: str = "auto") -> Cave:
+    """Load a cave saved by `Cave.save` (mesh file plus its `.json` sidecar)."""
+    path = Path(path)
+    sidecar = path.with_name(path.name + ".json")
+    if not path.is_file() or not sidecar.is_file():
+        raise ConfigError("cave file", str(path), "needs the mesh file and its .json sidecar")
+    try:
+        meta = json.loads(sidecar.read_text())
+        loaded = trimesh.load(path, force="mesh", process=False)
+    except (ValueError, OSError) as exc:
+        raise CaveswarmError(f"cannot read cave {path}: {exc}") from None
+    spec = CaveSpec.from_dict(meta["spec"])
+    passages = [
+        Passage(
+            **{k: (np.asarray(v, np.float64) if isinstance(v, list) else v) for k, v in d.items()}
+        )
+        for d in meta["passages"]
+    ]
+    cave = Cave.assemble(
+        spec,
+        meta["seed"],
+        np.asarray(loaded.vertices, np.float64),
+        np.asarray(loaded.faces, np.int64),
+        passages,
+        np.asarray(meta["boulders"], np.float64).reshape(-1, 4),
+        ray_backend,
+    )
+    cave.base0 = np.asarray(meta["base0"], np.float64)
+    cave.base1 = np.asarray(meta["base1"], np.float64)
+    return cave
+
+
+def _point_triangle_dist2(p: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    """Squared distance from points p (..., 3) to triangles tri (..., 3, 3), fully vectorised.
+
+    Ericson, Real-Time Collision Detection (2005), 5.1.5: closest point on a triangle by
+    Voronoi regions, written over arrays with masks instead of branches.
+    """
+    a, b, c = tri[..., 0, :], tri[..., 1, :], tri[..., 2, :]
+    ab, ac, ap = b - a, c - a, p - a
+    d1 = np.einsum("...i,...i", ab, ap)
+    d2 = np.einsum("...i,...i", ac, ap)
+    bp = p - b
+    d3 = np.einsum("...i,...i", ab, bp)
+    d4 = np.einsum("...i,...i", ac, bp)
+    cp = p - c
+    d5 = np.einsum("...i,...i", ab, cp)
+    d6 = np.einsum("...i,...i", ac, cp)
+    va = d3 * d6 - d5 * d4
+    vb = d5 * d2 - d1 * d6
+    vc = d1 * d4 - d3 * d2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        denom = va + vb + vc
+        v = vb / denom
+        w = vc / denom
+        closest = a + v[..., None] * ab + w[..., None] * ac  # interior
+        # Edge regions.
+        t_ab = d1 / (d1 - d3)
+        t_ac = d2 / (d2 - d6)
+        t_bc = (d4 - d3) / ((d4 - d3) + (d5 - d6))
+    on_ab = (vc <= 0) & (d1 >= 0) & (d3 <= 0)
+    on_ac = (vb <= 0) & (d2 >= 0) & (d6 <= 0)
+    on_bc = (va <= 0) & ((d4 - d3) >= 0) & ((d5 - d6) >= 0)
+    closest = np.where(on_bc[..., None], b + t_bc[..., None] * (c - b), closest)
+    closest = np.where(on_ac[..., None], a + t_ac[..., None] * ac, closest)
+    closest = np.where(on_ab[..., None], a + t_ab[..., None] * ab, closest)
+    # Vertex regions.
+    at_a = (d1 <= 0) & (d2 <= 0)
+    at_b = (d3 >= 0) & (d4 <= d3)
+    at_c = (d6 >= 0) & (d5 <= d6)
+    closest = np.where(at_c[..., None], c, closest)
+    closest = np.where(at_b[..., None], b, closest)
+    closest = np.where(at_a[..., None], a, closest)
+    diff = p - closest
+    out = np.einsum("...i,...i", diff, diff)
+    return np.where(np.isfinite(out), out, np.inf)

@@ -1,0 +1,131 @@
+"""Ray and segment queries against a triangle mesh: embree when present, loudly slow otherwise.
+
+trimesh falls back silently to a pure-Python intersector tens of thousands of times slower than
+embree; a cave built that way would make every simulation crawl without saying why. So the
+backend is chosen here, once, and a fallback always raises a `BackendWarning`.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+from caveswarm.errors import BackendWarning
+
+try:  # embreex ships x86-64 wheels only
+    from embreex import rtcore_scene as _rtcs
+    from embreex.mesh_construction import TriangleMesh as _EmbreeTriangles
+except ImportError:  # pragma: no cover - exercised only on machines without embreex
+    _rtcs = None
+
+# Rays start this far along their direction and stop this far short of their end, so a ray
+# between two points on a wall does not report that wall (metres; embree works in float32).
+EPS_M = 1e-4
+_CHUNK = 1 << 20
+
+
+def embree_available() -> bool:
+    return _rtcs is not None
+
+
+class RayCaster:
+    """First-hit and occlusion queries over (N, 3) arrays of rays, in the mesh's coordinates."""
+
+    def __init__(self, vertices: np.ndarray, faces: np.ndarray, backend: str = "auto"):
+        if backend not in ("auto", "embree", "trimesh"):
+            raise ValueError(f"unknown ray backend {backend!r}")
+        if backend == "auto":
+            backend = "embree" if embree_available() else "trimesh"
+        if backend == "embree" and not embree_available():
+            raise ImportError("embreex is not installed; pip install embreex (x86-64 only)")
+        self.backend = backend
+        # Embree stores float32; shifting to the mesh centre keeps millimetre precision in long
+        # caves (65 km away from the origin float32 steps are 4 mm).
+        self._shift = 0.5 * (vertices.min(axis=0) + vertices.max(axis=0))
+        if backend == "embree":
+            self._scene = _rtcs.EmbreeScene()
+            _EmbreeTriangles(
+                self._scene,
+                np.ascontiguousarray(vertices - self._shift, np.float32),
+                np.ascontiguousarray(faces, np.int32),
+            )
+        else:
+            warnings.warn(
+                "embree (embreex) is not available: cave ray queries fall back to "
+                "trimesh's pure-Python intersector, about 40,000 times slower. "
+                "Install embreex on an x86-64 machine.",
+                BackendWarning,
+                stacklevel=3,
+            )
+            import trimesh
+            from trimesh.ray.ray_triangle import RayMeshIntersector
+
+            self._mesh = trimesh.Trimesh(vertices, faces, process=False)
+            self._tri = RayMeshIntersector(self._mesh)
+
+    def first_hit(
+        self, origins: np.ndarray, directions: np.ndarray, max_dist_m: float | np.ndarray = np.inf
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Distance to and index of the first face hit along unit `directions` (inf, -1: none)."""
+        origins = np.asarray(origins, np.float64).reshape(-1, 3)
+        directions = np.asarray(directions, np.float64).reshape(-1, 3)
+        n = origins.shape[0]
+        limit = np.broadcast_to(np.asarray(max_dist_m, np.float64), (n,))
+        dist = np.full(n, np.inf)
+        face = np.full(n, -1, np.int64)
+        if self.backend == "embree":
+            for lo in range(0, n, _CHUNK):
+                sl = slice(lo, lo + _CHUNK)
+                o = np.ascontiguousarray(origins[sl] - self._shift, np.float32)
+                d = np.ascontiguousarray(directions[sl], np.float32)
+                far = np.where(np.isfinite(limit[sl]), limit[sl], 1e30).astype(np.float32)
+                res = self._scene.run(o, d, dists=far, output=1)
+                hit = res["primID"] >= 0
+                dist[sl] = np.where(hit, res["tfar"], np.inf)
+                face[sl] = np.where(hit, res["primID"], -1)
+        else:
+            locs, ray_idx, tri_idx = self._tri.intersects_location(
+                origins, directions, multiple_hits=True
+            )
+            if len(ray_idx):
+                t = np.einsum("ij,ij->i", locs - origins[ray_idx], directions[ray_idx])
+                order = np.lexsort((t, ray_idx))
+                ray_idx, tri_idx, t = ray_idx[order], tri_idx[order], t[order]
+                ok = t > 0
+                ray_idx, tri_idx, t = ray_idx[ok], tri_idx[ok], t[ok]
+                first = np.unique(ray_idx, return_index=True)[1]
+                dist[ray_idx[first]] = t[first]
+                face[ray_idx[first]] = tri_idx[first]
+            miss = dist > limit
+            dist[miss], face[miss] = np.inf, -1
+        return dist, face
+
+    def occluded(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """True where the open segment a->b crosses the mesh (N,). Zero-length: never."""
+        a = np.asarray(a, np.float64).reshape(-1, 3)
+        b = np.asarray(b, np.float64).reshape(-1, 3)
+        d = b - a
+        length = np.linalg.norm(d, axis=1)
+        live = length > 2.0 * EPS_M
+        out = np.zeros(a.shape[0], dtype=bool)
+        if not live.any():
+            return out
+        idx = np.flatnonzero(live)
+        u = d[idx] / length[idx, None]
+        o = a[idx] + EPS_M * u
+        far = length[idx] - 2.0 * EPS_M
+        if self.backend == "embree":
+            for lo in range(0, idx.size, _CHUNK):
+                sl = slice(lo, lo + _CHUNK)
+                res = self._scene.run(
+                    np.ascontiguousarray(o[sl] - self._shift, np.float32),
+                    np.ascontiguousarray(u[sl], np.float32),
+                    dists=far[sl].astype(np.float32),
+                    query="OCCLUDED",
+                )
+                out[idx[sl]] = res != -1
+        else:
+            dist, _ = self.first_hit(o, u, far)
+            out[idx] = np.isfinite(dist)
+        return out
