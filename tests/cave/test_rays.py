@@ -1,0 +1,40 @@
+"""The ray backend: embree by default, and a fallback that is correct and says so loudly."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from caveswarm.cave import generate, preset
+from caveswarm.cave.rays import RayCaster, embree_available
+from caveswarm.errors import BackendWarning
+
+
+@pytest.fixture(scope="module")
+def small_cave():
+    return generate(preset("paper", length_m=20.0, ring_vertices=16, station_step_m=1.0,
+                           boulders_per_100m=20.0, roughness_amp_m=0.05), 1)
+
+
+def test_default_backend_is_embree(small_cave):
+    assert embree_available()
+    assert small_cave.ray_backend == "embree"
+
+
+def test_fallback_warns_and_agrees_with_embree(small_cave):
+    mesh = small_cave.mesh
+    with pytest.warns(BackendWarning, match="40,000 times slower"):
+        slow = RayCaster(mesh.vertices, mesh.faces, backend="trimesh")
+    rng = np.random.default_rng(0)
+    pts = np.concatenate([p.points for p in small_cave.passages])
+    a = pts[rng.integers(0, len(pts), 200)] + rng.normal(0, 0.8, (200, 3))
+    b = pts[rng.integers(0, len(pts), 200)] + rng.normal(0, 0.8, (200, 3))
+    agree = slow.occluded(a, b) == small_cave.rays.occluded(a, b)
+    assert agree.mean() > 0.99
+    d = rng.normal(size=(200, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    dist_slow, face_slow = slow.first_hit(a, d)
+    dist_fast, face_fast = small_cave.rays.first_hit(a, d)
+    both = np.isfinite(dist_slow) & np.isfinite(dist_fast)
+    assert (np.isfinite(dist_slow) == np.isfinite(dist_fast)).mean() > 0.99
+    np.testing.assert_allclose(dist_slow[both], dist_fast[both], atol=1e-3)
