@@ -92,18 +92,13 @@ def test_guarantees_over_random_specs(
     check_guarantees(generate(spec, seed))
 
 
+DETERMINISM_SPEC = dict(length_m=120.0, sinuosity=1.1, min_bend_radius_m=10.0,
+                        meander_wavelength_m=60.0, roughness_amp_m=0.1, n_branches=1,
+                        branch_length_m=40.0, boulders_per_100m=10.0)
+
+
 def test_same_seed_same_bytes_and_other_seeds_differ():
-    spec = preset(
-        "paper",
-        length_m=120.0,
-        sinuosity=1.1,
-        min_bend_radius_m=10.0,
-        meander_wavelength_m=60.0,
-        roughness_amp_m=0.1,
-        n_branches=1,
-        branch_length_m=40.0,
-        boulders_per_100m=10.0,
-    )
+    spec = preset("paper", **DETERMINISM_SPEC)
     a, b, c = generate(spec, 5), generate(spec, 5), generate(spec, 6)
     assert _mesh_digest(a) == _mesh_digest(b)
     assert _mesh_digest(a) != _mesh_digest(c)
@@ -111,29 +106,11 @@ def test_same_seed_same_bytes_and_other_seeds_differ():
 
 
 def test_same_bytes_in_another_process():
-    code = (
-        "import hashlib; from caveswarm.cave import generate, preset;"
-        "c = generate(preset('paper', length_m=120.0, sinuosity=1.1, min_bend_radius_m=10.0,"
-        " meander_wavelength_m=60.0, roughness_amp_m=0.1, n_branches=1, branch_length_m=40.0,"
-        " boulders_per_100m=10.0), 5);"
-        "print(hashlib.sha256(c.mesh.vertices.tobytes() + c.mesh.faces.tobytes()).hexdigest())"
-    )
+    code = ("import hashlib; from caveswarm.cave import generate, preset;"
+            f"c = generate(preset('paper', **{DETERMINISM_SPEC!r}), 5);"
+            "print(hashlib.sha256(c.mesh.vertices.tobytes() + c.mesh.faces.tobytes()).hexdigest())")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    here = generate(
-        preset(
-            "paper",
-            length_m=120.0,
-            sinuosity=1.1,
-            min_bend_radius_m=10.0,
-            meander_wavelength_m=60.0,
-            roughness_amp_m=0.1,
-            n_branches=1,
-            branch_length_m=40.0,
-            boulders_per_100m=10.0,
-        ),
-        5,
-    )
-    assert out.stdout.strip() == _mesh_digest(here)
+    assert out.stdout.strip() == _mesh_digest(generate(preset("paper", **DETERMINISM_SPEC), 5))
 
 
 def test_straight_paper_tube_dimensions(paper_cave):
