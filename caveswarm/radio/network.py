@@ -1,0 +1,685 @@
+"""The relay network: link graph, routes to Base 0, weak points, and store-and-forward transport.
+
+Routing runs on `scipy.sparse.csgraph` (it is in the simulation's hot path); `to_networkx`
+exports the same graph for users. Node 0 is Base 0 unless told otherwise (``base=``).
+
+Transport (`Transport`) is a fluid store-and-forward model over the routing tree: each node
+holds messages in a bounded byte buffer; over an interval dt every tree link (child, parent)
+carries at most ``floor(rate_bps * quality * dt / 8)`` bytes, shared by the traffic in both
+directions, oldest data first; data may cross several hops within one interval (a relay
+forwards what it has just received, within its own link's budget). Bytes are integers and
+conserved exactly: generated = delivered + buffered + dropped, every drop with a reason.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import networkx as nx
+import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import connected_components, dijkstra
+
+from caveswarm.errors import ConfigError
+from caveswarm.radio.links import Links
+
+ROUTE_METRICS = ("hops", "quality")
+# Added to each link's -ln(quality) so that, among routes of equal quality, the one with fewer
+# hops wins (and so that perfect links, -ln 1 = 0, are still stored as edges).
+HOP_TIEBREAK = 1e-9
+
+
+def adjacency(links: Links, weight: str = "hops") -> csr_matrix:
+    """Symmetric (N, N) sparse matrix of the link graph.
+
+    weight: "hops" (1 per link), "quality" (-ln(quality) + 1e-9: the shortest path is the most
+    reliable one, fewest hops among ties) or "distance" (metres).
+    """
+    if weight == "hops":
+        w = np.ones(links.n_links)
+    elif weight == "quality":
+        w = -np.log(links.quality) + HOP_TIEBREAK
+    elif weight == "distance":
+        w = np.maximum(links.dist_m, 1e-12)
+    else:
+        raise ConfigError("radio.route_metric", weight, "must be 'hops', 'quality' or 'distance'")
+    i, j = links.pairs[:, 0], links.pairs[:, 1]
+    n = links.n_nodes
+    return csr_matrix(
+        (np.concatenate([w, w]), (np.concatenate([i, j]), np.concatenate([j, i]))), shape=(n, n)
+    )
+
+
+@dataclass(frozen=True)
+class Routes:
+    """Routes from every node to the base along a shortest-path tree.
+
+    next_hop (N,) int64: the neighbour to send to (-1 at the base and where unreachable).
+    hops (N,) int64: links on the route (0 at the base, -1 unreachable).
+    cost (N,) float64: route cost in the metric (hops, or -ln of end-to-end delivery ratio);
+    inf where unreachable.
+    """
+
+    base: int
+    metric: str
+    next_hop: np.ndarray
+    hops: np.ndarray
+    cost: np.ndarray
+
+    @property
+    def reachable(self) -> np.ndarray:
+        return self.hops >= 0
+
+    def path(self, node: int) -> list[int]:
+        """Nodes from `node` to the base, both included ([] if unreachable)."""
+        if self.hops[node] < 0:
+            return []
+        out = [int(node)]
+        while out[-1] != self.base:
+            out.append(int(self.next_hop[out[-1]]))
+        return out
+
+
+def _tree_depth(parent: np.ndarray, root: int, reachable: np.ndarray) -> np.ndarray:
+    """Depth of every node in the tree given by `parent` (-1 off the tree).
+
+    Pointer jumping: d[v] is the number of links from v to anc[v]; each pass doubles the jump,
+    so log2(depth) vectorised passes replace a walk per node.
+    """
+    n = parent.shape[0]
+    anc = np.where(reachable, parent, np.arange(n))
+    anc[root] = root
+    d = reachable.astype(np.int64)
+    d[root] = 0
+    while (anc[reachable] != root).any():
+        d = d + d[anc]
+        anc = anc[anc]
+    return np.where(reachable, d, -1)
+
+
+def routes_to_base(
+    links: Links, base: int = 0, metric: str = "hops", alive: np.ndarray | None = None
+) -> Routes:
+    """Routes to `base` from every node: fewest hops, or the most reliable ("quality").
+
+    Equivalent to networkx shortest paths on the same graph (ties may pick another route of the
+    same cost). ``alive`` (N,) bool: a failed base makes every node unreachable (links should
+    already leave failed nodes out; `disk_los(..., alive=)` does).
+    """
+    n = links.n_nodes
+    if metric not in ROUTE_METRICS:
+        raise ConfigError("radio.route_metric", metric, f"must be one of {ROUTE_METRICS}")
+    if not (0 <= base < n):
+        raise ConfigError("radio.base", base, f"must be a node index in [0, {n})")
+    if alive is not None and not bool(np.asarray(alive)[base]):
+        return Routes(
+            base,
+            metric,
+            np.full(n, -1, np.int64),
+            np.full(n, -1, np.int64),
+            np.full(n, np.inf),
+        )
+    g = adjacency(links, metric)
+    cost, pred = dijkstra(
+        g, directed=True, indices=base, unweighted=(metric == "hops"), return_predecessors=True
+    )
+    reach = np.isfinite(cost)
+    next_hop = np.where(reach, pred, -1).astype(np.int64)
+    next_hop[base] = -1
+    if metric == "hops":
+        hops = np.where(reach, cost, -1).astype(np.int64)
+    else:
+        hops = _tree_depth(np.where(next_hop >= 0, next_hop, 0), base, reach)
+    return Routes(base, metric, next_hop, hops, cost)
+
+
+def components(links: Links) -> tuple[int, np.ndarray]:
+    """Number of connected components and the component label of each node (N,)."""
+    n, labels = connected_components(adjacency(links), directed=False)
+    return int(n), labels.astype(np.int64)
+
+
+def _tarjan(links: Links, roots: list[int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Iterative Tarjan DFS: articulation mask, subtree sizes cut off, DFS tree of roots[0].
+
+    Returns (is_articulation (N,), cut (N,), in_first_tree (N,)). cut[v] counts the nodes that
+    lose their connection to the DFS root of v's tree when v is removed.
+    """
+    n = links.n_nodes
+    g = adjacency(links)
+    indptr = g.indptr.tolist()
+    indices = g.indices.tolist()
+    disc = [-1] * n
+    low = [0] * n
+    parent = [-1] * n
+    size = [1] * n
+    cut = [0] * n
+    is_ap = [False] * n
+    first_tree = [False] * n
+    timer = 0
+    order = list(roots) + list(range(n))
+    for tree_no, r in enumerate(order):
+        if disc[r] >= 0:
+            continue
+        disc[r] = low[r] = timer
+        timer += 1
+        root_children = 0
+        stack = [[r, indptr[r]]]
+        visited = [r]
+        while stack:
+            top = stack[-1]
+            v, ptr = top
+            if ptr < indptr[v + 1]:
+                top[1] = ptr + 1
+                w = indices[ptr]
+                if disc[w] < 0:
+                    parent[w] = v
+                    disc[w] = low[w] = timer
+                    timer += 1
+                    stack.append([w, indptr[w]])
+                    visited.append(w)
+                    if v == r:
+                        root_children += 1
+                elif w != parent[v] and disc[w] < low[v]:
+                    low[v] = disc[w]
+            else:
+                stack.pop()
+                if stack:
+                    u = parent[v]
+                    if low[v] < low[u]:
+                        low[u] = low[v]
+                    size[u] += size[v]
+                    if u != r and low[v] >= disc[u]:
+                        is_ap[u] = True
+                        cut[u] += size[v]
+        if root_children > 1:
+            is_ap[r] = True
+        cut[r] = size[r] - 1
+        if tree_no == 0:
+            for v in visited:
+                first_tree[v] = True
+    return np.array(is_ap, bool), np.array(cut, np.int64), np.array(first_tree, bool)
+
+
+def articulation_points(links: Links) -> np.ndarray:
+    """Nodes whose removal splits their connected component (N,) bool (as networkx's)."""
+    is_ap, _, _ = _tarjan(links, [])
+    return is_ap
+
+
+def cut_off_counts(links: Links, base: int = 0) -> np.ndarray:
+    """For each node, how many other nodes would lose every route to `base` if it failed (N,).
+
+    The paper claims a team avoids single points of failure; this makes it measurable: any
+    robot with a count above 0 is one. The base's own count is its component size minus one;
+    nodes not connected to the base count 0.
+    """
+    if not (0 <= base < links.n_nodes):
+        raise ConfigError("radio.base", base, f"must be a node index in [0, {links.n_nodes})")
+    _, cut, in_tree = _tarjan(links, [base])
+    return np.where(in_tree, cut, 0)
+
+
+def to_networkx(
+    links: Links, positions_m: np.ndarray | None = None, routes: Routes | None = None
+) -> nx.Graph:
+    """The link graph as a `networkx.Graph` for analysis and plotting.
+
+    Node attributes: ``pos`` (x, y, z) when positions are given, ``hops`` and ``next_hop`` when
+    routes are given. Edge attributes: dist_m, los, quality, rate_bps, snr_db.
+    """
+    g = nx.Graph()
+    for v in range(links.n_nodes):
+        attrs: dict[str, object] = {}
+        if positions_m is not None:
+            attrs["pos"] = tuple(float(c) for c in positions_m[v])
+        if routes is not None:
+            attrs["hops"] = int(routes.hops[v])
+            attrs["next_hop"] = int(routes.next_hop[v])
+        g.add_node(v, **attrs)
+    snr = links.snr_db if links.snr_db.shape[0] == links.n_links else np.full(links.n_links, np.nan)
+    for k in range(links.n_links):
+        g.add_edge(
+            int(links.pairs[k, 0]),
+            int(links.pairs[k, 1]),
+            dist_m=float(links.dist_m[k]),
+            los=bool(links.los[k]),
+            quality=float(links.quality[k]),
+            rate_bps=float(links.rate_bps[k]),
+            snr_db=float(snr[k]),
+        )
+    return g
+
+
+# --------------------------------------------------------------------------------------------
+# Store-and-forward transport
+
+DROP_REASONS = ("buffer_full", "node_failed", "destination_failed")
+_UNBOUNDED = np.int64(1) << 62  # the base's buffer (and the budget of a link nobody uses)
+
+
+def _ancestors(lift: list[np.ndarray], v: np.ndarray, k: np.ndarray) -> np.ndarray:
+    """The k-th ancestor of each node in v (binary lifting), k >= 0."""
+    v = v.copy()
+    for bit, table in enumerate(lift):
+        m = ((k >> bit) & 1).astype(bool)
+        if m.any():
+            v[m] = table[v[m]]
+    return v
+
+
+@dataclass
+class _StepContext:
+    """What one interval's waves share: the routing tree and the budgets left."""
+
+    depth: np.ndarray
+    parent: np.ndarray
+    lift: list[np.ndarray] | None
+    budget: np.ndarray
+    free: np.ndarray
+    t_end: float
+
+
+class Transport:
+    """Messages in bounded buffers, moved toward their destination over the routing tree.
+
+    Uplink messages (robot -> base) and downlink messages (base -> robot) share each link's
+    capacity; downlink goes first in every interval (commands are small and urgent). A message
+    generated where it does not fit is dropped whole ("buffer_full"); relays apply back-pressure
+    instead of dropping (the link layer only forwards what the next buffer can hold). A failed
+    node's buffer is lost ("node_failed"), and so is everything still addressed to it
+    ("destination_failed"). Delivered chunks carry their creation time, so latency is known to
+    the resolution of the interval (delivery is stamped at the interval's end).
+
+    Message state is a structure of arrays, one row per (message, holder) chunk.
+    """
+
+    def __init__(self, n_nodes: int, buffer_bytes: int | np.ndarray, base: int = 0):
+        if not (isinstance(n_nodes, int | np.integer) and n_nodes >= 1):
+            raise ConfigError("radio.n_nodes", n_nodes, "must be a positive integer")
+        if not (0 <= base < n_nodes):
+            raise ConfigError("radio.base", base, f"must be a node index in [0, {n_nodes})")
+        cap = np.broadcast_to(np.asarray(buffer_bytes), (n_nodes,)).astype(np.int64).copy()
+        if (cap < 0).any():
+            raise ConfigError("radio.buffer_bytes", buffer_bytes, "must be >= 0 bytes")
+        cap[base] = _UNBOUNDED
+        self.n_nodes = int(n_nodes)
+        self.base = int(base)
+        self.capacity_bytes = cap
+        self.alive = np.ones(n_nodes, bool)
+        self._id = np.zeros(0, np.int64)
+        self._src = np.zeros(0, np.int64)
+        self._dst = np.zeros(0, np.int64)
+        self._holder = np.zeros(0, np.int64)
+        self._bytes = np.zeros(0, np.int64)
+        self._created = np.zeros(0, np.float64)
+        self._next_id = 0
+        self.generated_bytes = 0
+        self.dropped_bytes = dict.fromkeys(DROP_REASONS, 0)
+        self.delivered_bytes = 0
+        self._delivered: list[tuple[np.ndarray, ...]] = []
+
+    # ---- bookkeeping -----------------------------------------------------------------------
+    def buffered(self) -> np.ndarray:
+        """Bytes held by each node (N,)."""
+        return np.bincount(self._holder, weights=self._bytes, minlength=self.n_nodes).astype(
+            np.int64
+        )
+
+    @property
+    def buffered_bytes(self) -> int:
+        return int(self._bytes.sum())
+
+    def ledger(self) -> dict[str, object]:
+        """Totals in bytes: generated, delivered, buffered, dropped by reason."""
+        return {
+            "generated": self.generated_bytes,
+            "delivered": self.delivered_bytes,
+            "buffered": self.buffered_bytes,
+            "dropped": dict(self.dropped_bytes),
+        }
+
+    def conserved(self) -> bool:
+        """generated == delivered + buffered + dropped, exactly (integer bytes)."""
+        total = self.delivered_bytes + self.buffered_bytes + sum(self.dropped_bytes.values())
+        return total == self.generated_bytes
+
+    def delivered(self) -> dict[str, np.ndarray]:
+        """Every delivered chunk: msg_id, src, dst, bytes, created_s, delivered_s (arrays)."""
+        names = ("msg_id", "src", "dst", "bytes", "created_s", "delivered_s")
+        if not self._delivered:
+            return {k: np.zeros(0, np.float64 if k.endswith("_s") else np.int64) for k in names}
+        cols = [np.concatenate(c) for c in zip(*self._delivered, strict=True)]
+        self._delivered = [tuple(cols)]
+        return dict(zip(names, cols, strict=True))
+
+    def _record(self, rows: np.ndarray, n_bytes: np.ndarray, t_s: float) -> None:
+        if rows.size:
+            self._delivered.append(
+                (
+                    self._id[rows],
+                    self._src[rows],
+                    self._dst[rows],
+                    n_bytes.astype(np.int64),
+                    self._created[rows],
+                    np.full(rows.size, float(t_s)),
+                )
+            )
+            self.delivered_bytes += int(n_bytes.sum())
+
+    def _keep(self, mask: np.ndarray) -> None:
+        for name in ("_id", "_src", "_dst", "_holder", "_bytes", "_created"):
+            setattr(self, name, getattr(self, name)[mask])
+
+    def _append(
+        self,
+        ids: np.ndarray,
+        src: np.ndarray,
+        dst: np.ndarray,
+        holder: np.ndarray,
+        n_bytes: np.ndarray,
+        created: np.ndarray,
+    ) -> None:
+        self._id = np.concatenate([self._id, ids])
+        self._src = np.concatenate([self._src, src])
+        self._dst = np.concatenate([self._dst, dst])
+        self._holder = np.concatenate([self._holder, holder])
+        self._bytes = np.concatenate([self._bytes, n_bytes])
+        self._created = np.concatenate([self._created, created])
+
+    # ---- traffic in ------------------------------------------------------------------------
+    def generate(
+        self,
+        src: int | np.ndarray,
+        n_bytes: int | np.ndarray,
+        t_s: float,
+        dst: int | np.ndarray | None = None,
+    ) -> np.ndarray:
+        """New messages of `n_bytes` at nodes `src` for `dst` (default the base), at `t_s`.
+
+        Returns their ids (K,), -1 for messages dropped: at a failed node ("node_failed"), or
+        not fitting whole in the source's free buffer ("buffer_full"; several messages at one
+        node are taken in order while the running total fits). Downlink: ``src=base``.
+        """
+        nb = np.asarray(n_bytes)
+        if not np.issubdtype(nb.dtype, np.integer) or (nb < 0).any():
+            raise ConfigError("radio.n_bytes", n_bytes, "must be whole numbers of bytes >= 0")
+        src, nb, dst_a = (
+            np.atleast_1d(a).astype(np.int64).copy()
+            for a in np.broadcast_arrays(
+                np.asarray(src), nb, np.asarray(self.base if dst is None else dst)
+            )
+        )
+        for name, v in (("src", src), ("dst", dst_a)):
+            if v.size and (v.min() < 0 or v.max() >= self.n_nodes):
+                raise ConfigError(
+                    f"radio.{name}", v.tolist(), f"node indices in [0, {self.n_nodes})"
+                )
+        k = src.size
+        ids = self._next_id + np.arange(k, dtype=np.int64)
+        self._next_id += k
+        self.generated_bytes += int(nb.sum())
+        ok = self.alive[src]
+        self.dropped_bytes["node_failed"] += int(nb[~ok].sum())
+        # a message to a node already failed can never arrive
+        dead_dst = ok & ~self.alive[dst_a]
+        self.dropped_bytes["destination_failed"] += int(nb[dead_dst].sum())
+        ok &= ~dead_dst
+        # running total per source node, in the order given
+        order = np.argsort(src, kind="stable")
+        s_sorted, b_sorted = src[order], np.where(ok, nb, 0)[order]
+        cs = np.cumsum(b_sorted)
+        first = np.r_[True, s_sorted[1:] != s_sorted[:-1]]
+        start_idx = np.maximum.accumulate(np.where(first, np.arange(k), 0)) if k else first
+        running = cs - (cs[start_idx] - b_sorted[start_idx]) if k else cs
+        fits_sorted = running <= (self.capacity_bytes - self.buffered())[s_sorted]
+        fits = np.empty(k, bool)
+        fits[order] = fits_sorted
+        full = ok & ~fits
+        self.dropped_bytes["buffer_full"] += int(nb[full].sum())
+        ok &= fits
+        ids = np.where(ok, ids, -1)
+        # delivered on the spot (a message to itself); zero-byte messages carry nothing
+        here = ok & (src == dst_a)
+        live = ok & ~here & (nb > 0)
+        if here.any():
+            self.delivered_bytes += int(nb[here].sum())
+            self._delivered.append(
+                (
+                    ids[here],
+                    src[here],
+                    dst_a[here],
+                    nb[here],
+                    np.full(here.sum(), float(t_s)),
+                    np.full(here.sum(), float(t_s)),
+                )
+            )
+        if live.any():
+            self._append(
+                ids[live],
+                src[live],
+                dst_a[live],
+                src[live],
+                nb[live],
+                np.full(live.sum(), float(t_s)),
+            )
+        return ids
+
+    def fail(self, nodes: int | np.ndarray) -> None:
+        """Nodes fail: their buffers are lost, and messages addressed to them are dropped."""
+        nodes = np.atleast_1d(np.asarray(nodes, np.int64))
+        if nodes.size and (nodes.min() < 0 or nodes.max() >= self.n_nodes):
+            raise ConfigError("radio.fail", nodes.tolist(), f"node indices in [0, {self.n_nodes})")
+        self.alive[nodes] = False
+        at_dead = ~self.alive[self._holder]
+        self.dropped_bytes["node_failed"] += int(self._bytes[at_dead].sum())
+        to_dead = ~at_dead & ~self.alive[self._dst]
+        self.dropped_bytes["destination_failed"] += int(self._bytes[to_dead].sum())
+        self._keep(~(at_dead | to_dead))
+
+    # ---- one interval ----------------------------------------------------------------------
+    def step(self, links: Links, routes: Routes, t_s: float, dt_s: float) -> None:
+        """Move data for the interval [t_s, t_s + dt_s] over `routes` (built from `links`)."""
+        n = self.n_nodes
+        if links.n_nodes != n or routes.next_hop.shape[0] != n:
+            raise ConfigError("radio.links", links.n_nodes, f"must cover the {n} transport nodes")
+        if routes.base != self.base:
+            raise ConfigError("radio.routes.base", routes.base, f"must be the base, {self.base}")
+        if not (dt_s >= 0):
+            raise ConfigError("radio.dt_s", dt_s, "must be >= 0 s")
+        depth = routes.hops
+        if (depth[~self.alive] >= 0).any():
+            raise ConfigError(
+                "radio.routes",
+                "through failed nodes",
+                "build links with alive=transport.alive after a failure",
+            )
+        if self._bytes.size == 0 or dt_s == 0:
+            return
+        parent = routes.next_hop
+        t_end = float(t_s + dt_s)
+        # budget[c]: bytes the tree link (c, parent[c]) may still carry this interval
+        budget = np.zeros(n, np.int64)
+        if links.n_links:
+            a, b = links.pairs[:, 0], links.pairs[:, 1]
+            cap = np.floor(links.goodput_bps * (dt_s / 8.0)).astype(np.int64)
+            m = parent[a] == b
+            budget[a[m]] = cap[m]
+            m = parent[b] == a
+            budget[b[m]] = cap[m]
+        free = self.capacity_bytes - self.buffered()
+        if int(depth.max()) <= 0:
+            return
+        ctx = _StepContext(depth, parent, None, budget, free, t_end)
+        if (self._dst != self.base).any():
+            par_self = np.where(parent >= 0, parent, np.arange(n))
+            lift = [par_self]
+            while (1 << len(lift)) <= int(depth.max()):
+                lift.append(lift[-1][lift[-1]])
+            ctx.lift = lift
+            # downlink first: commands are small and urgent
+            rows = np.flatnonzero(self._dst != self.base)
+            while rows.size:
+                rows = self._downlink_wave(rows, ctx)
+        # Waves: first every node sends what it already holds (a relay's queue is served in
+        # order, so data waiting at a relay goes before data arriving during the interval); then
+        # what arrived moves on over links with budget left, and so on. Under load a wave or two
+        # settles the interval; a lone message crosses one hop per wave.
+        rows = np.arange(self._id.size)
+        while rows.size:
+            if rows.size == 1 and self._dst[rows[0]] == self.base:
+                # one chunk left in motion: nothing competes with it any more, so follow it
+                # hop by hop in Python rather than one numpy wave per hop (same rules)
+                self._lone_uplink(int(rows[0]), ctx)
+                break
+            rows = self._uplink_wave(rows, ctx)
+        self._compact()
+
+    def _lone_uplink(self, r: int, ctx: _StepContext) -> None:
+        """`_uplink_wave` for a single uplink chunk, repeated until it stops."""
+        while True:
+            v = int(self._holder[r])
+            b = int(self._bytes[r])
+            if ctx.depth[v] < 1 or b <= 0:
+                return
+            send = min(b, int(ctx.budget[v]))
+            nxt = int(ctx.parent[v])
+            final = nxt == self.base
+            if not final:
+                send = min(send, int(ctx.free[nxt]))
+            if send <= 0:
+                return
+            ctx.budget[v] -= send
+            ctx.free[v] += send
+            if final:
+                self._record(np.array([r]), np.array([send]), ctx.t_end)
+                self._bytes[r] -= send
+                return
+            ctx.free[nxt] -= send
+            if send == b:
+                self._holder[r] = nxt
+            else:
+                self._bytes[r] -= send
+                self._append(
+                    self._id[r : r + 1],
+                    self._src[r : r + 1],
+                    self._dst[r : r + 1],
+                    np.array([nxt]),
+                    np.array([send]),
+                    self._created[r : r + 1],
+                )
+                r = self._id.size - 1
+
+    def _on_path_to_dst(self, rows: np.ndarray, ctx: _StepContext) -> np.ndarray:
+        """For downlink rows: is the holder an ancestor of the destination?"""
+        dst = self._dst[rows]
+        dd = ctx.depth[dst]
+        hd = ctx.depth[self._holder[rows]]
+        ok = (dd > hd) & (hd >= 0)
+        out = np.zeros(rows.size, bool)
+        if ok.any():
+            anc = _ancestors(ctx.lift, dst[ok], dd[ok] - hd[ok])
+            out[ok] = anc == self._holder[rows[ok]]
+        return out
+
+    def _downlink_wave(self, rows: np.ndarray, ctx: _StepContext) -> np.ndarray:
+        rows = rows[self._on_path_to_dst(rows, ctx)]
+        if rows.size == 0:
+            return rows
+        dst = self._dst[rows]
+        nxt = _ancestors(ctx.lift, dst, ctx.depth[dst] - ctx.depth[self._holder[rows]] - 1)
+        return self._move(rows, nxt, nxt, nxt == dst, ctx)
+
+    def _uplink_wave(self, rows: np.ndarray, ctx: _StepContext) -> np.ndarray:
+        holder = self._holder[rows]
+        up = ctx.depth[holder] >= 1
+        down = self._dst[rows] != self.base
+        if down.any():
+            # downlink data off its destination's branch climbs until it is on it; data for an
+            # unreachable destination waits where it is
+            dr = rows[down]
+            up[down] &= (ctx.depth[self._dst[dr]] >= 0) & ~self._on_path_to_dst(dr, ctx)
+        rows, holder = rows[up], holder[up]
+        # only links with budget left can move anything
+        live = ctx.budget[holder] > 0
+        rows, holder = rows[live], holder[live]
+        if rows.size == 0:
+            return rows
+        nxt = ctx.parent[holder]
+        return self._move(rows, nxt, holder, nxt == self._dst[rows], ctx)
+
+    def _move(
+        self,
+        rows: np.ndarray,
+        nxt: np.ndarray,
+        link: np.ndarray,
+        final: np.ndarray,
+        ctx: _StepContext,
+    ) -> np.ndarray:
+        """Send rows' bytes to nxt over `link` (child index), oldest first, within budgets.
+
+        Returns the rows that arrived at a relay (not their destination) and may move on.
+        """
+        budget, free = ctx.budget, ctx.free
+        order = np.lexsort((self._id[rows], self._created[rows], link))
+        rows, nxt, link, final = rows[order], nxt[order], link[order], final[order]
+        b = self._bytes[rows]
+        k = rows.size
+        send = _fifo_fill(link, b, budget[link], k)
+        into_buffer = ~final & (send > 0)
+        if into_buffer.any():
+            want = np.bincount(nxt[into_buffer], weights=send[into_buffer], minlength=self.n_nodes)
+            if (want > free).any():
+                # receivers too full for all that is offered: oldest first per receiver
+                sub = np.flatnonzero(into_buffer)
+                o2 = sub[np.lexsort((self._id[rows[sub]], self._created[rows[sub]], nxt[sub]))]
+                send[o2] = _fifo_fill(nxt[o2], send[o2], free[nxt[o2]], o2.size)
+        moved = send > 0
+        if not moved.any():
+            return np.zeros(0, np.int64)
+        n = self.n_nodes
+        budget -= np.bincount(link, weights=send, minlength=n).astype(np.int64)
+        recv = ~final & moved
+        free -= np.bincount(nxt[recv], weights=send[recv], minlength=n).astype(np.int64)
+        free += np.bincount(self._holder[rows], weights=send, minlength=n).astype(np.int64)
+        delivered = final & moved
+        if delivered.any():
+            self._record(rows[delivered], send[delivered], ctx.t_end)
+            self._bytes[rows[delivered]] -= send[delivered]
+        whole = recv & (send == b)
+        self._holder[rows[whole]] = nxt[whole]
+        arrived = rows[whole]
+        part = recv & (send < b)
+        if part.any():
+            pr = rows[part]
+            self._bytes[pr] -= send[part]
+            first_new = self._id.size
+            self._append(
+                self._id[pr], self._src[pr], self._dst[pr], nxt[part], send[part], self._created[pr]
+            )
+            arrived = np.concatenate([arrived, np.arange(first_new, self._id.size)])
+        return arrived
+
+    def _compact(self) -> None:
+        """Drop empty chunks and merge chunks of one message at one node."""
+        self._keep(self._bytes > 0)
+        if self._id.size < 2:
+            return
+        key = self._id * self.n_nodes + self._holder
+        uniq, first, inv = np.unique(key, return_index=True, return_inverse=True)
+        if uniq.size == key.size:
+            return
+        total = np.bincount(inv, weights=self._bytes).astype(np.int64)
+        self._keep(first)
+        self._bytes = total
+
+
+def _fifo_fill(group: np.ndarray, b: np.ndarray, cap: np.ndarray, k: int) -> np.ndarray:
+    """Bytes of each item that fit, filling each group's `cap` in order (rows sorted by group)."""
+    if k == 0:
+        return np.zeros(0, np.int64)
+    cs = np.cumsum(b)
+    first = np.r_[True, group[1:] != group[:-1]]
+    start = np.maximum.accumulate(np.where(first, np.arange(k), 0))
+    ahead = cs - b - (cs[start] - b[start])
+    return np.clip(cap - ahead, 0, b).astype(np.int64)
