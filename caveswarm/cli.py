@@ -150,6 +150,32 @@ def generate_cmd(
         click.echo(f"wrote {preview}")
 
 
+def _register() -> None:
+    """Each layer's commands live beside it (cli_<layer>.py); the group collects them here."""
+    from caveswarm.cli_mapping import table4_cmd
+    from caveswarm.cli_physics import figures_cmd, propellants_cmd, register_figure
+    from caveswarm.cli_radio import relays_cmd
+    from caveswarm.viz.mapping_figures import FIGURES
+
+    for cmd in (table4_cmd, propellants_cmd, relays_cmd, figures_cmd):
+        cli.add_command(cmd)
+    for name, fn in FIGURES.items():
+        register_figure(_into_dir(name, fn))
+
+
+def _into_dir(name: str, fn):
+    """Adapt a figure written to a file path to `caveswarm figures`' folder convention."""
+
+    def write(out_dir: Path) -> list[Path]:
+        return [fn(out_dir / f"{name}.png")]
+
+    write.__name__ = name
+    return write
+
+
+_register()
+
+
 def main(argv: list[str] | None = None) -> None:
     """Console entry point: user mistakes are one line and exit status 2, never a traceback."""
     try:

@@ -1,0 +1,661 @@
+"""Per-face coverage map of a cave's wall surface: what has been imaged, how well, when, by whom.
+
+For every face of `cave.mesh` the map keeps the best resolution (mm^2 per pixel, the paper's
+"mm/pixel") at which some part of it has been seen, the time of that image and the robot that
+took it. A face is seen by an image when it is inside the image frame, faces the camera, is not
+occluded (embree rays) and its resolution passes the criterion:
+
+- ``range``: the paper's criterion. The resolution of a point at distance rho is eq. 6 at
+  D = rho (the camera range of Table 4 read as a distance from the camera).
+- ``footprint``: the true area of one pixel's footprint on the face at that point, with the
+  angle off the optical axis and the incidence on the face (`CameraModel.footprint_mm2_per_px`).
+
+Images taken in flight are blurred: the resolution of a frame is multiplied by
+`CameraModel.blur_factor` (speed across the ray and turret rotation against exposure).
+
+How a capture is computed (numpy over all robots, images and faces of the call at once; blocks
+of 4096 pairs keep the temporaries in cache):
+1. (robot, face) pairs within reach by a dual KD-tree on face centroids (scipy); the few faces
+   wider than 1 m (end caps, the shaft lid) are checked against every camera directly;
+2. facing the camera: dot(normal, centroid - camera) > 0 (normals point into the rock);
+3. which images may contain the face: its bounding sphere against the four side planes of each
+   image frustum (matrix products over all pairs and views);
+4. for each (face, image) left, the resolution at the centroid and three points 95 % of the way
+   to the vertices that lie inside the frame (footprint criterion: also the edge midpoints and
+   the points where the face's edges cross the frame); the face's value in that image is the
+   best of them (the nearest part of the face seen: a per-pixel camera keeps its best pixel);
+5. only pairs that would improve the map are ray-tested: an embree segment query from the camera
+   to the centroid, and for the blocked ones to three points inset towards the vertices;
+   visible if any is clear;
+6. best value per face over robots and images (sort by face, then value); the map only improves.
+
+Checked against a per-pixel ray cast (`reference_coverage`) in tests/mapping (slow test).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.spatial import cKDTree
+
+from caveswarm.errors import ConfigError
+from caveswarm.mapping.camera import CameraModel, SphereXRig, ViewSet, rotation_world_to_camera
+
+if TYPE_CHECKING:
+    from caveswarm.cave import Cave
+
+FloatArray = NDArray[np.float64]
+CRITERIA = ("range", "footprint")
+
+# Occlusion rays stop this far short of the face (m), so that the face itself, or a neighbour at
+# a grazing angle, is not reported as the blocker (embree works in float32).
+_SHORTEN_M = 3e-3
+# Inset of the three extra occlusion targets, as a fraction of the way from centroid to vertex.
+_INSET = 0.75
+# Where the frame and range samples sit, as a fraction of the way from centroid to vertex.
+_FRAME_INSET = 0.95
+# Pairs per block in `capture`.
+_BLOCK = 4096
+# Faces with a circumradius above this (m) are handled outside the KD-tree.
+_BIG_FACE_M = 1.0
+# A face must cover at least this many pixels' solid angle in the image to be seen.
+_MIN_PIXELS = 0.2
+# Numerical slack (normalised image coordinates) on the frame edges.
+_FRAME_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class CaptureResult:
+    """What one `capture` call did.
+
+    n_images: images taken (robots x views); n_pairs: (robot, face) pairs within range and
+    facing the camera; improved: faces whose best resolution improved (indices); data_bytes:
+    compressed image data produced per robot (N,), bytes, for the radio layer.
+    """
+
+    n_images: int
+    n_pairs: int
+    improved: NDArray[np.int64]
+    data_bytes: FloatArray
+
+
+class CoverageMap:
+    """Best resolution, time and robot for every face of a cave (structure of arrays).
+
+    Attributes (F = number of faces): ``best_res_mm2_per_px (F,)`` (inf where never seen within
+    ``max_res_mm2_per_px``), ``t_s (F,)`` (time of the image that gave it, NaN never),
+    ``robot (F,)`` (id of the robot, -1 never), ``area_m2 (F,)``.
+    """
+
+    def __init__(
+        self,
+        cave: Cave,
+        rig: SphereXRig | None = None,
+        criterion: str = "range",
+        max_res_mm2_per_px: float = 80.0,
+    ) -> None:
+        if criterion not in CRITERIA:
+            raise ConfigError("coverage.criterion", criterion, f"must be one of {CRITERIA}")
+        if not max_res_mm2_per_px > 0.0:
+            raise ConfigError("coverage.max_res_mm2_per_px", max_res_mm2_per_px, "must be > 0")
+        self.cave = cave
+        self.rig = rig or SphereXRig()
+        self.criterion = criterion
+        self.max_res_mm2_per_px = float(max_res_mm2_per_px)
+        mesh = cave.mesh
+        self.triangles: FloatArray = np.asarray(mesh.triangles, dtype=np.float64)
+        self.centroids: FloatArray = self.triangles.mean(axis=1)
+        self.normals: FloatArray = np.asarray(mesh.face_normals, dtype=np.float64)
+        self.area_m2: FloatArray = np.asarray(mesh.area_faces, dtype=np.float64)
+        self.circumradius_m: FloatArray = np.linalg.norm(
+            self.triangles - self.centroids[:, None, :], axis=2
+        ).max(axis=1)
+        # A few faces (end caps, the shaft lid) are metres across; they would inflate the KD-tree
+        # query radius for every face, so they are tested against every camera directly.
+        small = self.circumradius_m <= _BIG_FACE_M
+        self._small_faces = np.flatnonzero(small)
+        self._big_faces = np.flatnonzero(~small)
+        self.tree = cKDTree(self.centroids[self._small_faces])
+        n = len(self.centroids)
+        self.best_res_mm2_per_px: FloatArray = np.full(n, np.inf)
+        self.t_s: FloatArray = np.full(n, np.nan)
+        self.robot: NDArray[np.int64] = np.full(n, -1, dtype=np.int64)
+        self._wall: tuple[FloatArray, FloatArray, NDArray[np.int64], FloatArray] | None = None
+
+    def reset(self) -> None:
+        """Forget everything seen (a fresh map over the same cave)."""
+        self.best_res_mm2_per_px[:] = np.inf
+        self.t_s[:] = np.nan
+        self.robot[:] = -1
+
+    # --- capture -------------------------------------------------------------------------------
+    @property
+    def n_faces(self) -> int:
+        """Faces of the mesh."""
+        return int(self.best_res_mm2_per_px.shape[0])
+
+    def _range_m(self) -> float:
+        """Largest camera-to-point distance that can pass the criterion, m."""
+        cam = self.rig.camera
+        rng = float(cam.range_m(self.max_res_mm2_per_px))
+        if self.criterion == "footprint":
+            cos_corner = 1.0 / math.sqrt(1.0 + cam.tan_half_h**2 + cam.tan_half_v**2)
+            rng /= cos_corner**1.5
+        return rng
+
+    @property
+    def query_radius_m(self) -> float:
+        """Largest camera-to-centroid distance at which a face can still pass the criterion, m.
+
+        Range: the camera range of eq. 6 at max_res. Footprint: off-axis pixels subtend less
+        (cos^3 phi), so at the frame corner a wall square to the ray passes up to
+        range / cos(phi_corner)^1.5. Plus the largest circumradius of the faces in the KD-tree.
+        """
+        r_small = self.circumradius_m[self._small_faces]
+        return self._range_m() + (float(r_small.max()) if r_small.size else 0.0)
+
+    def capture(
+        self,
+        positions: ArrayLike,
+        yaw_rad: ArrayLike = 0.0,
+        *,
+        views: ViewSet | None = None,
+        t_s: ArrayLike = 0.0,
+        robot_ids: ArrayLike | None = None,
+        velocities_m_s: ArrayLike | None = None,
+    ) -> CaptureResult:
+        """Update the map with the images of N robots in one call.
+
+        positions (N, 3) m: camera centres (robot centres); yaw_rad (N,) robot headings;
+        views: the images each robot takes, relative to its yaw (default: a full panorama of the
+        rig, `SphereXRig.panorama`); t_s (N,) start time of each robot's set of images, s (image
+        times add `views.t_offset_s`); robot_ids (N,) default 0..N-1; velocities_m_s (N, 3) for
+        images taken in flight (motion blur), default at rest.
+        """
+        pos = np.atleast_2d(np.asarray(positions, dtype=np.float64))
+        if pos.ndim != 2 or pos.shape[1] != 3:
+            raise ConfigError("positions", pos.shape, "must be an (N, 3) array of metres")
+        n = pos.shape[0]
+        yaw = np.broadcast_to(np.asarray(yaw_rad, dtype=np.float64), (n,))
+        t0 = np.broadcast_to(np.asarray(t_s, dtype=np.float64), (n,))
+        rid = (
+            np.arange(n, dtype=np.int64)
+            if robot_ids is None
+            else np.broadcast_to(np.asarray(robot_ids, dtype=np.int64), (n,))
+        )
+        vel = (
+            np.zeros((n, 3))
+            if velocities_m_s is None
+            else np.broadcast_to(np.asarray(velocities_m_s, dtype=np.float64), (n, 3))
+        )
+        vs = views if views is not None else self.rig.panorama()
+        data = np.full(n, len(vs) * self.rig.image_bytes())
+        empty = np.zeros(0, dtype=np.int64)
+        if n == 0 or len(vs) == 0:
+            return CaptureResult(0, 0, empty, data)
+
+        pr, pf = self._pairs_in_range(pos)
+        # Facing the camera: normals point out of free space, so a visible face has
+        # dot(n, centroid - camera) > 0. And big enough in the image to be resolved at all: its
+        # projected solid angle, area cos(incidence) / rho^2, at least _MIN_PIXELS pixels'
+        # (an edge-on face would otherwise count as mapped from a fraction of a pixel).
+        dw = self.centroids[pf] - pos[pr]
+        facing = np.einsum("ij,ij->i", self.normals[pf], dw)
+        rho = np.sqrt(np.einsum("ij,ij->i", dw, dw))
+        px_sr = self.rig.camera.sensor_area_ratio / self.rig.camera.n_px
+        front = (facing > 0.0) & (facing * self.area_m2[pf] >= _MIN_PIXELS * px_sr * rho**3)
+        pr, pf, dw = pr[front], pf[front], dw[front]
+        n_pairs = int(pr.size)
+        if n_pairs == 0:
+            return CaptureResult(n * len(vs), 0, empty, data)
+
+        # Work in each robot's own frame (yaw removed) so that every robot shares the views' R.
+        cy, sy = np.cos(yaw)[pr], np.sin(yaw)[pr]
+        r_views = rotation_world_to_camera(vs.heading_rad, vs.elevation_rad)  # (K, 3, 3)
+        parts = []
+        # Blocks of pairs keep the (pairs x views) temporaries in cache: on this kind of machine
+        # that is 10 to 30 times faster than one pass over all pairs.
+        for lo in range(0, n_pairs, _BLOCK):
+            sl = slice(lo, lo + _BLOCK)
+            p_idx, k_best, v_best = self._best_image(
+                pr[sl], pf[sl], dw[sl], cy[sl], sy[sl], pos, vel, r_views, vs
+            )
+            parts.append((p_idx + lo, k_best, v_best))
+        p_idx = np.concatenate([q[0] for q in parts])
+        k_best = np.concatenate([q[1] for q in parts])
+        v_best = np.concatenate([q[2] for q in parts])
+        vis = self._visible(pos[pr[p_idx]], pf[p_idx])
+        p_idx, k_best, v_best = p_idx[vis], k_best[vis], v_best[vis]
+
+        # Best over robots and images per face: sort by (face, value), keep the first.
+        faces = pf[p_idx]
+        order = np.lexsort((v_best, faces))
+        faces, p_idx, k_best, v_best = faces[order], p_idx[order], k_best[order], v_best[order]
+        first = _firsts(faces)
+        faces_w, p_w, k_w, v_w = faces[first], p_idx[first], k_best[first], v_best[first]
+        self.best_res_mm2_per_px[faces_w] = v_w
+        self.t_s[faces_w] = t0[pr[p_w]] + vs.t_offset_s[k_w]
+        self.robot[faces_w] = rid[pr[p_w]]
+        return CaptureResult(
+            n_images=n * len(vs), n_pairs=n_pairs, improved=faces_w, data_bytes=data
+        )
+
+    def _best_image(
+        self,
+        pr: NDArray[np.int64],
+        pf: NDArray[np.int64],
+        dw: FloatArray,
+        cy: FloatArray,
+        sy: FloatArray,
+        pos: FloatArray,
+        vel: FloatArray,
+        r_views: FloatArray,
+        vs: ViewSet,
+    ) -> tuple[NDArray[np.int64], NDArray[np.int64], FloatArray]:
+        """For a block of pairs: (pair, best image, its value) where the value could improve."""
+        cand = self._frustum_candidates(_unyaw(dw, cy, sy), self.circumradius_m[pf], r_views)
+        cp, ck = np.nonzero(cand)
+        if cp.size == 0:
+            e = np.zeros(0, dtype=np.int64)
+            return e, e, np.zeros(0)
+        value = self._combo_values(cp, ck, pr, pf, pos, (cy, sy), vel, r_views, vs)
+        # Best image per pair: sort by (pair, value), keep the first of each pair.
+        order = np.lexsort((value, cp))
+        cp_s, ck_s, val_s = cp[order], ck[order], value[order]
+        first = _firsts(cp_s)
+        p_idx, k_best, v_best = cp_s[first], ck_s[first], val_s[first]
+        # Only pairs that improve the map need an occlusion ray (the map only improves).
+        ok = np.isfinite(v_best) & (v_best < self.best_res_mm2_per_px[pf[p_idx]])
+        return p_idx[ok], k_best[ok], v_best[ok]
+
+    def capture_in_flight(
+        self,
+        positions: ArrayLike,
+        velocities_m_s: ArrayLike,
+        t_s: ArrayLike,
+        robot_ids: ArrayLike,
+        yaw_rad: ArrayLike = 0.0,
+        turret_heading_rad: ArrayLike = 0.0,
+    ) -> tuple[CaptureResult, CaptureResult]:
+        """Frames taken during hops: row i is one instant of one robot (M rows).
+
+        The turret camera looks along yaw + turret heading of each row, the top camera along the
+        yaw; both are blurred by the row's velocity (and the turret's turning unless the rig
+        stops to shoot). Returns the results of the turret and top images.
+        """
+        yaw = np.asarray(yaw_rad, dtype=np.float64)
+        turret = self.capture(
+            positions,
+            yaw + np.asarray(turret_heading_rad, dtype=np.float64),
+            views=self.rig.snapshot(0.0, top=False),
+            t_s=t_s,
+            robot_ids=robot_ids,
+            velocities_m_s=velocities_m_s,
+        )
+        top_views = self.rig.panorama()
+        top_sel = top_views.kind == 0
+        top = ViewSet(
+            top_views.heading_rad[top_sel],
+            top_views.elevation_rad[top_sel],
+            top_views.t_offset_s[top_sel],
+            top_views.angular_rate_rad_s[top_sel],
+            top_views.kind[top_sel],
+            0.0,
+        )
+        top_res = self.capture(
+            positions, yaw, views=top, t_s=t_s, robot_ids=robot_ids, velocities_m_s=velocities_m_s
+        )
+        return turret, top_res
+
+    # --- internals -----------------------------------------------------------------------------
+    def _pairs_in_range(self, pos: FloatArray) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """(robot, face) pairs with the face centroid within the query radius (dual KD-tree)."""
+        hits = cKDTree(pos).sparse_distance_matrix(
+            self.tree, self.query_radius_m, output_type="ndarray"
+        )
+        pr = hits["i"].astype(np.int64)
+        pf = self._small_faces[hits["j"]]
+        if self._big_faces.size:
+            big = self._big_faces
+            dist = np.linalg.norm(pos[:, None, :] - self.centroids[big][None, :, :], axis=2)
+            bi, bj = np.nonzero(dist <= self._range_m() + self.circumradius_m[big][None, :])
+            pr, pf = np.concatenate([pr, bi]), np.concatenate([pf, big[bj]])
+        return pr, pf
+
+    def _frustum_candidates(
+        self, d_loc: FloatArray, radius_m: FloatArray, r_views: FloatArray
+    ) -> NDArray[np.bool_]:
+        """(P, K) True where the face's bounding sphere may cut image k's frustum.
+
+        Each image frustum is the intersection of four half-spaces through the camera centre;
+        a sphere of radius r lies wholly outside when its centre is more than r outside one.
+        """
+        n_cam = _side_planes_cam(self.rig.camera)
+        n_loc = np.einsum("kji,qj->qik", r_views, n_cam)  # R^T n: (4 planes, 3, K views)
+        worst = d_loc @ n_loc[0]
+        for j in range(1, 4):
+            np.minimum(worst, d_loc @ n_loc[j], out=worst)
+        return worst >= -radius_m[:, None]
+
+    def _combo_values(
+        self,
+        cp: NDArray[np.int64],
+        ck: NDArray[np.int64],
+        pr: NDArray[np.int64],
+        pf: NDArray[np.int64],
+        pos: FloatArray,
+        yaw_cs: tuple[FloatArray, FloatArray],
+        vel: FloatArray,
+        r_views: FloatArray,
+        vs: ViewSet,
+    ) -> FloatArray:
+        """Resolution (mm^2/px) of face pf[cp] in image ck: best over its in-frame samples.
+
+        Samples: the centroid and three points near the vertices; for the footprint criterion
+        also the edge midpoints and, for a face the frame cuts, the points where the sample
+        triangle's edges cross the frame (off-axis pixels resolve smaller areas, so the
+        sharpest part of such a face in the image is at the frame edge).
+        """
+        # Everything that does not depend on the view is computed once per pair (U of them).
+        up, row = np.unique(cp, return_inverse=True)
+        faces = pf[up]
+        cy, sy = yaw_cs[0][up], yaw_cs[1][up]
+        ctr = self.centroids[faces][:, None, :]
+        tri = self.triangles[faces]
+        if self.criterion == "footprint":
+            # The footprint varies across a face with the incidence: edge midpoints too.
+            tri = np.concatenate([tri, 0.5 * (tri + np.roll(tri, 1, axis=1))], axis=1)
+        pts = np.concatenate([ctr, ctr + _FRAME_INSET * (tri - ctr)], axis=1)
+        rel = _unyaw(pts - pos[pr[up]][:, None, :], cy[:, None], sy[:, None])  # robot frame
+        nrm = _unyaw(self.normals[faces], cy, sy)
+        v = _unyaw(vel[pr[up]], cy, sy)
+        cam = self.rig.camera
+        planes = _side_planes_cam(cam)
+        out = np.full(cp.shape[0], np.inf)
+        # One pass per view (K is small, 13 for a panorama): avoids gathering (C, 3, 3) matrices.
+        for k in range(r_views.shape[0]):
+            sel = np.flatnonzero(ck == k)
+            if sel.size == 0:
+                continue
+            rows = row[sel]
+            omega = float(vs.angular_rate_rad_s[k])
+            q_rel = rel[rows]  # (S, Q, 3)
+            q_cam = q_rel @ r_views[k].T
+            x, y, z = q_cam[..., 0], q_cam[..., 1], q_cam[..., 2]
+            inside = (np.abs(x) <= z * (cam.tan_half_h + _FRAME_TOL)) & (
+                np.abs(y) <= z * (cam.tan_half_v + _FRAME_TOL)
+            )
+            val = self._point_values(q_rel, q_cam, inside, nrm[rows], v[rows], omega)
+            best = val.min(axis=1)
+            if self.criterion == "footprint":
+                # Faces the frame cuts: their sharpest part in the image is at the frame edge.
+                n_in = inside[:, :4].sum(axis=1)
+                cut = np.flatnonzero((n_in > 0) & (n_in < 4))
+            else:
+                cut = np.zeros(0, dtype=np.int64)
+            if cut.size:
+                e_rel, e_cam, e_in = _frame_crossings(q_rel[cut, 1:4], q_cam[cut, 1:4], planes)
+                e_val = self._point_values(e_rel, e_cam, e_in, nrm[rows[cut]], v[rows[cut]], omega)
+                best[cut] = np.minimum(best[cut], e_val.min(axis=1))
+            out[sel] = best
+        return out
+
+    def _point_values(
+        self,
+        p_rel: FloatArray,
+        p_cam: FloatArray,
+        inside: NDArray[np.bool_],
+        nrm: FloatArray,
+        v: FloatArray,
+        omega: float,
+    ) -> FloatArray:
+        """Resolution (mm^2/px) at points (S, M, 3) given in the robot and the camera frame.
+
+        inf where the point is outside the frame or coarser than max_res. Criterion `range`:
+        eq. 6 at the distance; `footprint`: `CameraModel.footprint_mm2_per_px`; both times the
+        motion-blur factor (`CameraModel.blur_factor`) for camera velocity v (S, 3), robot frame.
+        """
+        cam = self.rig.camera
+        with np.errstate(divide="ignore", invalid="ignore"):
+            rho = np.sqrt(np.einsum("smi,smi->sm", p_rel, p_rel))
+            val = cam.res_mm2_per_px(rho)
+            if self.criterion == "footprint":
+                cos_inc = np.einsum("si,smi->sm", nrm, p_rel) / rho
+                cos_axis = p_cam[..., 2] / rho
+                val = np.where(cos_inc > 0.0, val * cos_axis**3 / cos_inc, np.inf)
+            t_e = self.rig.exposure_s
+            if t_e > 0.0 and (omega != 0.0 or np.any(v)):
+                along = np.einsum("smi,si->sm", p_rel, v) / rho
+                v_perp = np.sqrt(np.maximum(np.einsum("si,si->s", v, v)[:, None] - along**2, 0))
+                val = val * cam.blur_factor(rho, v_perp, omega, t_e)
+        return np.where(inside & (val <= self.max_res_mm2_per_px), val, np.inf)
+
+    def _visible(self, cam: FloatArray, faces: NDArray[np.int64]) -> NDArray[np.bool_]:
+        """Line of sight from each camera to its face: centroid, else any of 3 inset points."""
+        vis = ~_occluded_short(self.cave, cam, self.centroids[faces])
+        blocked = np.flatnonzero(~vis)
+        if blocked.size:
+            tri = self.triangles[faces[blocked]]
+            c = self.centroids[faces[blocked]][:, None, :]
+            inset = (c + _INSET * (tri - c)).reshape(-1, 3)
+            free = ~_occluded_short(self.cave, np.repeat(cam[blocked], 3, axis=0), inset)
+            vis[blocked] = free.reshape(-1, 3).any(axis=1)
+        return vis
+
+    # --- metrics -------------------------------------------------------------------------------
+    def _wall_geometry(self) -> tuple[FloatArray, FloatArray, NDArray[np.int64], FloatArray]:
+        """Per face: station (m), angle around the section (deg), passage, height above floor.
+
+        The angle is measured around the passage axis at mid-height: 0 floor, 90 left wall,
+        180 ceiling, 270 right wall (left as seen looking along increasing station).
+        """
+        if self._wall is None:
+            station, offset, passage = self.cave.locate(self.centroids)
+            z_floor = np.empty(self.n_faces)
+            half_h = np.empty(self.n_faces)
+            for k, p in enumerate(self.cave.passages):  # a handful of passages, not faces
+                sel = passage == k
+                z_floor[sel] = np.interp(station[sel], p.station_m, p.floor[:, 2])
+                half_h[sel] = 0.5 * np.interp(station[sel], p.station_m, p.height_m)
+            z_rel = self.centroids[:, 2] - z_floor
+            angle = np.degrees(np.arctan2(offset, half_h - z_rel)) % 360.0
+            self._wall = (station, angle, passage.astype(np.int64), z_rel)
+        return self._wall
+
+    def wall_mask(self, margin_m: float = 0.25) -> NDArray[np.bool_]:
+        """Faces of the passages themselves: not above their ceiling (the entrance shaft)."""
+        station, _, passage, z_rel = self._wall_geometry()
+        height = np.empty(self.n_faces)
+        for k, p in enumerate(self.cave.passages):
+            sel = passage == k
+            height[sel] = np.interp(station[sel], p.station_m, p.height_m)
+        return z_rel <= height + margin_m
+
+    def fraction_mapped(
+        self, res_mm2_per_px: ArrayLike, mask: NDArray[np.bool_] | None = None
+    ) -> FloatArray | float:
+        """Fraction of wall area (area-weighted faces in `mask`, default `wall_mask()`) mapped
+        at or better than each resolution (mm^2/px), dimensionless."""
+        m = self.wall_mask() if mask is None else mask
+        res = np.atleast_1d(np.asarray(res_mm2_per_px, dtype=np.float64))
+        a = self.area_m2[m]
+        b = self.best_res_mm2_per_px[m]
+        total = a.sum()
+        # Sorted cumulative areas answer any number of thresholds in one pass.
+        order = np.argsort(b)
+        cum = np.concatenate([[0.0], np.cumsum(a[order])])
+        k = np.searchsorted(b[order], res, side="right")
+        frac = cum[k] / total if total > 0 else np.zeros(res.shape)
+        return frac if np.ndim(res_mm2_per_px) else float(frac[0])
+
+    def unmapped_area_m2(
+        self, res_mm2_per_px: float | None = None, mask: NDArray[np.bool_] | None = None
+    ) -> float:
+        """Wall area (m^2) not yet mapped at or better than `res_mm2_per_px` (default: at all)."""
+        m = self.wall_mask() if mask is None else mask
+        r = self.max_res_mm2_per_px if res_mm2_per_px is None else float(res_mm2_per_px)
+        return float(self.area_m2[m & ~(self.best_res_mm2_per_px <= r)].sum())
+
+    def profile(
+        self, res_mm2_per_px: float, bin_m: float = 1.0, passage: int = 0
+    ) -> tuple[FloatArray, FloatArray]:
+        """Coverage profile along a passage: (bin start stations (B,) m, fraction mapped (B,)).
+
+        Fraction of the wall area in each `bin_m` of station mapped at or better than the
+        resolution; NaN for bins with no wall.
+        """
+        if not bin_m > 0.0:
+            raise ConfigError("profile.bin_m", bin_m, "must be > 0")
+        station, _, pid, _ = self._wall_geometry()
+        sel = self.wall_mask() & (pid == passage)
+        p = self.cave.passages[passage]
+        s0, s1 = float(p.station_m[0]), float(p.station_m[-1])
+        edges = np.arange(s0, s1 + bin_m, bin_m)
+        idx = np.clip(((station[sel] - s0) // bin_m).astype(np.int64), 0, edges.size - 1)
+        area = np.bincount(idx, self.area_m2[sel], minlength=edges.size)
+        good = self.best_res_mm2_per_px[sel] <= res_mm2_per_px
+        mapped = np.bincount(idx, self.area_m2[sel] * good, minlength=edges.size)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            frac = np.where(area > 0, mapped / area, np.nan)
+        return edges, frac
+
+    def unrolled(
+        self, bin_m: float = 0.5, bin_deg: float = 7.5, passage: int = 0
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """The wall unrolled: (station edges (S+1,), angle edges (A+1,), best res (A, S)).
+
+        Each cell holds the worst best-resolution of the faces whose centroid falls in it (a
+        cell counts as mapped at r only when all of it is); inf where unmapped, NaN where no
+        face lies.
+        """
+        station, angle, pid, _ = self._wall_geometry()
+        sel = self.wall_mask() & (pid == passage)
+        p = self.cave.passages[passage]
+        s_edges = np.arange(float(p.station_m[0]), float(p.station_m[-1]) + bin_m, bin_m)
+        a_edges = np.arange(0.0, 360.0 + bin_deg, bin_deg)
+        si = np.clip(np.searchsorted(s_edges, station[sel], side="right") - 1, 0, s_edges.size - 2)
+        ai = np.clip((angle[sel] // bin_deg).astype(np.int64), 0, a_edges.size - 2)
+        grid = np.full((a_edges.size - 1, s_edges.size - 1), -np.inf)
+        np.maximum.at(grid, (ai, si), self.best_res_mm2_per_px[sel])
+        grid[grid == -np.inf] = np.nan
+        return s_edges, a_edges, grid
+
+
+def _unyaw(v: FloatArray, c: FloatArray, s: FloatArray) -> FloatArray:
+    """Rotate vectors v (..., 3) by -yaw about z (world -> robot frame); c, s broadcast."""
+    out = np.empty(np.broadcast_shapes(v.shape, np.shape(c) + (3,)))
+    out[..., 0] = c * v[..., 0] + s * v[..., 1]
+    out[..., 1] = -s * v[..., 0] + c * v[..., 1]
+    out[..., 2] = v[..., 2]
+    return out
+
+
+def _side_planes_cam(cam: CameraModel) -> FloatArray:
+    """Inward unit normals (4, 3) of the frame's side planes, camera frame (x right, y down)."""
+    ch, sh = _cos_sin_atan(cam.tan_half_h)
+    cv, sv = _cos_sin_atan(cam.tan_half_v)
+    return np.array([[-ch, 0.0, sh], [ch, 0.0, sh], [0.0, -cv, sv], [0.0, cv, sv]])
+
+
+def _frame_crossings(
+    tri_rel: FloatArray, tri_cam: FloatArray, planes: FloatArray
+) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
+    """Points where the edges of triangles (S, 3, 3) cross the frame's side planes.
+
+    Returns them in the robot and camera frames (S, 12, 3) (3 edges x 4 planes; a linear map
+    keeps the crossing parameter) and whether each is a real crossing inside the frame.
+    """
+    a_c, b_c = tri_cam, np.roll(tri_cam, -1, axis=1)
+    a_r, b_r = tri_rel, np.roll(tri_rel, -1, axis=1)
+    da, db = a_c @ planes.T, b_c @ planes.T  # (S, 3 edges, 4 planes)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = da / (da - db)
+    real = (da * db < 0.0) & (t >= 0.0) & (t <= 1.0)
+    t = np.where(real, t, 0.0)[..., None]  # (S, 3, 4, 1)
+    p_c = (a_c[:, :, None, :] + t * (b_c - a_c)[:, :, None, :]).reshape(-1, 12, 3)
+    p_r = (a_r[:, :, None, :] + t * (b_r - a_r)[:, :, None, :]).reshape(-1, 12, 3)
+    # On its own plane a crossing is at distance ~0: allow a little slack there.
+    inside = np.all(p_c @ planes.T >= -1e-9 * (1.0 + np.abs(p_c[..., 2:3])), axis=2)
+    return p_r, p_c, real.reshape(-1, 12) & inside
+
+
+def _firsts(sorted_keys: NDArray[np.int64]) -> NDArray[np.int64]:
+    """Index of the first element of each run of equal keys in a sorted array."""
+    if sorted_keys.size == 0:
+        return np.zeros(0, dtype=np.int64)
+    return np.flatnonzero(np.r_[True, sorted_keys[1:] != sorted_keys[:-1]])
+
+
+def _cos_sin_atan(t: float) -> tuple[float, float]:
+    """cos and sin of atan(t)."""
+    h = math.hypot(1.0, t)
+    return 1.0 / h, t / h
+
+
+def _occluded_short(cave: Cave, a: FloatArray, b: FloatArray) -> NDArray[np.bool_]:
+    """`cave.occluded` on segments a -> b stopped _SHORTEN_M short of b."""
+    d = b - a
+    length = np.linalg.norm(d, axis=1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        b_short = b - d * np.minimum(_SHORTEN_M / length, 0.5)
+    return cave.occluded(a, np.where(length > 0, b_short, b))
+
+
+def reference_coverage(
+    cave: Cave,
+    positions: ArrayLike,
+    yaw_rad: ArrayLike = 0.0,
+    *,
+    rig: SphereXRig | None = None,
+    views: ViewSet | None = None,
+    criterion: str = "range",
+    max_res_mm2_per_px: float = 80.0,
+    velocities_m_s: ArrayLike | None = None,
+    stride_px: int = 1,
+) -> FloatArray:
+    """Per-pixel ray-cast reference: best resolution per face (F,), inf where never hit.
+
+    Casts one embree ray through the centre of every pixel (every `stride_px`) of every image,
+    takes the first face hit and its resolution at the hit point by the same criterion and blur
+    as `CoverageMap`. Slow (one million rays per image): for tests and validation.
+    """
+    rig = rig or SphereXRig()
+    cam: CameraModel = rig.camera
+    vs = views if views is not None else rig.panorama()
+    pos = np.atleast_2d(np.asarray(positions, dtype=np.float64))
+    n = pos.shape[0]
+    yaw = np.broadcast_to(np.asarray(yaw_rad, dtype=np.float64), (n,))
+    vel = (
+        np.zeros((n, 3))
+        if velocities_m_s is None
+        else np.broadcast_to(np.asarray(velocities_m_s, dtype=np.float64), (n, 3))
+    )
+    probe = CoverageMap(cave, rig, criterion, max_res_mm2_per_px)
+    normals = probe.normals
+    rays_cam = cam.pixel_rays_cam(stride_px)  # (M, 3)
+    best = np.full(len(normals), np.inf)
+    for i in range(n):  # reference only: clarity over speed
+        for k in range(len(vs)):
+            rot = rotation_world_to_camera(yaw[i] + vs.heading_rad[k], vs.elevation_rad[k])
+            dirs = rays_cam @ rot  # camera -> world: R^T d
+            dist, face = cave.first_hit(
+                np.broadcast_to(pos[i], dirs.shape), dirs, probe.query_radius_m
+            )
+            hit = face >= 0
+            rho, f, d_c, d_w = dist[hit], face[hit], rays_cam[hit], dirs[hit]
+            if criterion == "range":
+                val = cam.res_mm2_per_px(rho)
+            else:
+                cos_inc = np.einsum("ij,ij->i", normals[f], d_w)
+                val = cam.footprint_mm2_per_px(rho, d_c[:, 2], cos_inc)
+            v = vel[i]
+            along = d_w @ v
+            v_perp = np.sqrt(np.maximum(v @ v - along**2, 0.0))
+            val = val * cam.blur_factor(rho, v_perp, vs.angular_rate_rad_s[k], rig.exposure_s)
+            keep = val <= max_res_mm2_per_px
+            np.minimum.at(best, f[keep], val[keep])
+    return best
