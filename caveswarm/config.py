@@ -58,6 +58,9 @@ class TeamSection(_Section):
     propellant_kg: Annotated[float, Field(ge=0.0, allow_inf_nan=False)] = 0.5
     robot: dict[str, float] = Field(default_factory=dict)
     budget: dict[str, float] = Field(default_factory=dict)
+    # False: propellant is still counted but never refuses a burn (a robot may go below empty);
+    # the paper's Table 4 ignores propellant, and this shows how much it would have needed.
+    propellant_limit: bool = True
 
     @field_validator("n_robots", mode="before")
     @classmethod
@@ -93,6 +96,7 @@ class MissionSection(_Section):
     coverage_fraction: Annotated[float, Field(gt=0.0, le=1.0)] = 0.95
     time_limit_s: PositiveFloat = 7 * 24 * 3600.0
     policy: str = "bucket_brigade"
+    policy_params: dict[str, Any] = Field(default_factory=dict)
 
 
 class RockFall(_Section):
@@ -101,12 +105,21 @@ class RockFall(_Section):
     passage: Annotated[int, Field(ge=0)] = 0
 
 
+class RobotLoss(_Section):
+    """A planned loss: robot `robot` (0-based, mobile robots) fails at `t_s`."""
+
+    t_s: Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
+    robot: Annotated[int, Field(ge=0)]
+
+
 class FaultSection(_Section):
-    """Seeded faults: random robot failures, hard-landing damage, radio loss, rock falls."""
+    """Seeded faults: random robot failures (mean time between failures per robot), hard-landing
+    damage, radio loss, planned losses and rock falls that close a passage section."""
 
     robot_mtbf_s: Annotated[float, Field(gt=0.0)] = math.inf
     hard_landing_failure_prob: Annotated[float, Field(ge=0.0, le=1.0)] = 0.0
     radio_mtbf_s: Annotated[float, Field(gt=0.0)] = math.inf
+    losses: list[RobotLoss] = Field(default_factory=list)
     rockfalls: list[RockFall] = Field(default_factory=list)
 
 

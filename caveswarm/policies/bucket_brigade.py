@@ -1,0 +1,173 @@
+"""The paper's operation as one scripted team: the bucket brigade.
+
+Everyone descends the skylight. Base 1 holds its foot (a fixed node of the world). The relays
+spread out to the slots of the relay chain the cave needs (`radio.relays.plan_relays`: within
+range and in line of sight of each other, so bends take more of them), each hopping along the
+passage. The explorer maps: it moves from panorama stop to panorama stop (`StopPlanner`: about
+every 2R on a tube the camera range spans, closer where it does not), and never hops to where it
+would lose its radio path to Base 0: it waits for the next relay instead. Its images flow home
+through the chain. When a relay fails the others close ranks toward the base (a failed relay is
+replaced by the next one out); when the explorer fails the outermost relay takes over.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from caveswarm.errors import ConfigError
+from caveswarm.policies.moves import PaperStops, StopPlanner, next_waypoint, resting_point
+from caveswarm.radio.relays import plan_relays
+from caveswarm.sim.actions import Act, Actions
+from caveswarm.sim.world import ACTIVE, FAILED, STOWED, World
+
+# Hops are at most this long (m): the paper's relay spacing, so hop costs match its t_h1.
+MAX_HOP_M = 30.0
+WAIT_S = 10.0
+# Landing is not exact, and the relay chain of eq. 7 spaces relays at the full radio range: a
+# chain shrunk by this much per link (m), with relays re-hopping until they stand within half of
+# it of their slot, keeps every link inside the range.
+SHRINK_PER_LINK_M = 0.1
+ARRIVE_M = 0.5 * SHRINK_PER_LINK_M
+
+
+class BucketBrigade:
+    name = "bucket_brigade"
+
+    def __init__(self, stops: str = "coverage", max_hop_m: float = MAX_HOP_M):
+        if stops not in ("coverage", "paper"):
+            raise ConfigError("mission.policy_params.stops", stops,
+                              "must be 'coverage' (map every target face) or 'paper' (every 2R)")
+        if not 0.5 <= max_hop_m <= 200.0:
+            raise ConfigError("mission.policy_params.max_hop_m", max_hop_m,
+                              "must be in [0.5, 200] m")
+        self.stops_mode = stops
+        self.max_hop_m = max_hop_m
+        self.finished = False
+
+    def reset(self, world: World) -> None:
+        cave = world.cave
+        plan = plan_relays(cave, range_m=world.scenario.radio.range_m)
+        in_cave = plan.passage >= 0  # shaft relays (deep shafts) are not modelled as hops
+        self.slot_passage = plan.passage[in_cave].astype(int)
+        self.slot_station = plan.station_m[in_cave].copy()
+        for p in np.unique(self.slot_passage):
+            sel = np.flatnonzero(self.slot_passage == p)
+            self.slot_station[sel] -= SHRINK_PER_LINK_M * (1 + np.argsort(np.argsort(
+                self.slot_station[sel])))
+        r = world.robot.radius_m
+        self.slot_point = np.array([resting_point(cave, int(p), float(s), 0.0, r)
+                                    for p, s in zip(self.slot_passage, self.slot_station,
+                                                    strict=True)]).reshape(-1, 3)
+        self.explorer = world.n - 1
+        self.planner = StopPlanner(world) if self.stops_mode == "coverage" else PaperStops(world)
+        self.stop: tuple[int, np.ndarray] | None = None
+        self.hop_cap = np.full(world.n, self.max_hop_m)
+        self.last_order = np.full(world.n, Act.NONE, np.int64)
+        self.last_pos = world.pos.copy()
+        self.finished = False
+
+    # -- roles -----------------------------------------------------------------------------
+    def _roles(self, world: World) -> dict[int, int]:
+        """Slot of every alive relay: contiguous from the base, in robot order."""
+        alive = world.status != FAILED
+        if not alive[self.explorer]:
+            candidates = np.flatnonzero(alive)
+            if candidates.size:
+                self.explorer = int(candidates[-1])
+        relays = [int(i) for i in np.flatnonzero(alive) if i != self.explorer]
+        return {i: k for k, i in enumerate(relays[: len(self.slot_station)])}
+
+    # -- decisions -------------------------------------------------------------------------
+    def act(self, world: World) -> Actions:
+        actions = Actions.none(world.n)
+        free = world.free
+        refused = free & (self.last_order == Act.HOP) & \
+            (np.linalg.norm(world.pos - self.last_pos, axis=1) < 1e-9)
+        self.hop_cap[refused] = np.maximum(self.hop_cap[refused] / 2.0, 1.0)
+        moved = free & ~refused & (self.last_order == Act.HOP)
+        self.hop_cap[moved] = self.max_hop_m
+
+        descend = free & (world.status == STOWED)
+        actions.set(np.flatnonzero(descend), Act.DESCEND)
+        slots = self._roles(world)
+        busy_relays = 0  # relays on their way to a slot (or still descending)
+        for i, k in slots.items():
+            if not free[i] or world.status[i] != ACTIVE:
+                busy_relays += world.status[i] != FAILED and not free[i]
+                continue
+            target = self._toward(world, i, int(self.slot_passage[k]), float(self.slot_station[k]),
+                                  self.slot_point[k])
+            if target is None or (refused[i] and self.hop_cap[i] <= 1.0):
+                actions.set(i, Act.IDLE)  # in place, or cannot get any closer
+            else:
+                actions.set(i, Act.HOP, target)
+                busy_relays += 1
+        e = self.explorer
+        if free[e] and world.status[e] == ACTIVE:
+            self._explore(world, actions, e, stuck=refused[e] and self.hop_cap[e] <= 1.0,
+                          relays_moving=busy_relays > 0)
+        elif world.status[e] == FAILED:
+            self.finished = True
+        self.finished = self.finished or (self.stop is None and self._explored
+                                          and busy_relays == 0)
+        self.last_order = np.where(free, actions.kind, self.last_order)
+        self.last_pos = world.pos.copy()
+        return actions
+
+    _explored = False
+
+    def _explore(self, world: World, actions: Actions, e: int, stuck: bool,
+                 relays_moving: bool) -> None:
+        if self.last_order[e] == Act.PANORAMA or stuck:
+            # Done there, or no way to get there (blocked, out of propellant): move on.
+            self.planner.mark_done(world.pos[e])
+            self.stop = None
+            self.hop_cap[e] = self.max_hop_m
+        if self.stop is None:
+            self.stop = self.planner.next_stop()
+            if self.stop is None:
+                self._explored = True
+                actions.set(e, Act.IDLE)
+                return
+        passage, point = self.stop
+        if np.linalg.norm(world.pos[e] - point) < 0.3:  # a stop need not be exact
+            actions.set(e, Act.PANORAMA)
+            return
+        station = float(world.cave.locate(point[None])[0][0])
+        target = self._toward(world, e, passage, station, point)
+        if target is not None and self._stays_connected(world, e, target):
+            actions.set(e, Act.HOP, target)
+        elif relays_moving:
+            actions.set(e, Act.HOLD, duration_s=WAIT_S)  # the next relay is on its way
+        else:  # no relay will come: this stop is out of radio reach
+            self.planner.mark_done(point)
+            self.stop = None
+            actions.set(e, Act.IDLE)
+
+    def _toward(self, world: World, i: int, passage: int, station: float,
+                point: np.ndarray) -> np.ndarray | None:
+        """The next hop target of robot i on its way to `point` (None: already there)."""
+        pos = world.pos[i]
+        if np.linalg.norm(pos - point) < ARRIVE_M:
+            return None
+        s, _, p = world.cave.locate(pos[None])
+        cap = float(self.hop_cap[i])
+        if int(p[0]) == passage and abs(float(s[0]) - station) <= cap and \
+                np.linalg.norm(pos[:2] - point[:2]) <= cap:
+            return point
+        wp, ws = next_waypoint(world.cave, int(p[0]), float(s[0]), passage, station, cap)
+        return resting_point(world.cave, wp, ws, 0.0, world.robot.radius_m)
+
+    def _stays_connected(self, world: World, e: int, target: np.ndarray) -> bool:
+        """True if some other node with a route to Base 0 is within range and sight of target."""
+        links, routes = world.links()
+        nodes = world.node_positions
+        ok = routes.reachable.copy()
+        ok[e + 2] = False
+        cand = np.flatnonzero(ok)
+        d = np.linalg.norm(nodes[cand] - target, axis=1)
+        near = cand[d <= world.scenario.radio.range_m * 0.98]
+        if near.size == 0:
+            return False
+        blocked = world.cave.occluded(nodes[near], np.repeat(target[None], near.size, axis=0))
+        return bool((~blocked).any())

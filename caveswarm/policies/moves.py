@@ -1,0 +1,147 @@
+"""Movement and imaging helpers shared by the scripted policies.
+
+Robots travel along passage centrelines in hops no longer than a cap (30 m by default, the
+paper's relay spacing), halving the hop after a refusal (a bend or a boulder in the way).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from caveswarm.cave import Cave
+from caveswarm.sim.reach import faces_seen_from, rig_sees
+
+# Stations closer than this count as the same place (m).
+ARRIVED_M = 0.3
+
+
+def next_waypoint(cave: Cave, passage: int, station: float, goal_passage: int,
+                  goal_station: float, max_hop_m: float) -> tuple[int, float]:
+    """(passage, station) of the next hop toward a goal, through the junction if the goal is on
+    another passage (branches leave the main passage, number 0)."""
+    if passage == goal_passage:
+        delta = float(np.clip(goal_station - station, -max_hop_m, max_hop_m))
+        return passage, station + delta
+    if passage != 0:  # leave the branch through its junction
+        if station > ARRIVED_M:
+            return passage, max(station - max_hop_m, 0.0)
+        return 0, float(cave.passages[passage].junction_station_m)
+    junction = float(cave.passages[goal_passage].junction_station_m)
+    if abs(station - junction) > ARRIVED_M:
+        return 0, station + float(np.clip(junction - station, -max_hop_m, max_hop_m))
+    return goal_passage, min(max_hop_m, goal_station)
+
+
+def resting_point(cave: Cave, passage: int, station: float, offset_m: float,
+                  radius_m: float) -> np.ndarray:
+    p = cave.passages[passage]
+    s = float(np.clip(station, p.station_m[0], p.station_m[-1]))
+    point = cave.floor_point(s, passage, offset_m)[0]
+    point[2] += radius_m
+    return point
+
+
+class StopPlanner:
+    """Chooses panorama stops so that every target face gets imaged from some stop.
+
+    Faces are swept in the order a team moving out from the skylight meets them: along the main
+    passage by station, and each branch right after the main-passage faces before its junction.
+    The first open face (not imaged at the target resolution, not yet tried) is the frontier.
+    The candidate stops are the world's resting lattice points near it that could image it
+    (`sim.reach`); the one that could image the most open target area is the next stop.
+    Faces a finished panorama could have imaged are never the frontier again, so the sweep
+    always moves on, even past faces that occlusion hides.
+    """
+
+    def __init__(self, world, region: np.ndarray | None = None):
+        cov, cave = world.coverage, world.cave
+        self.world = world
+        self.range_m = cov._range_m()
+        mask = world.target_mask if region is None else world.target_mask & region
+        faces = np.flatnonzero(mask)
+        station, _, passage = cave.locate(cov.centroids[faces])
+        junction = np.array([0.0 if p.parent is None else p.junction_station_m
+                             for p in cave.passages])
+        main_key = np.where(passage == 0, station, junction[passage])
+        order = np.lexsort((station, passage, main_key))
+        self.faces, self.station, self.passage = faces[order], station[order], passage[order]
+        self.centroids = cov.centroids[self.faces]
+        self.tree = cKDTree(self.centroids)
+        self.tried = np.zeros(self.faces.size, bool)
+        self.area = cov.area_m2[self.faces]
+        self.rest = world.rest_points
+        self.rest_tangent = world.rest_tangents
+        self.rest_tree = cKDTree(self.rest)
+        self._frontier: int | None = None
+
+    def _seen(self, points: np.ndarray, tangents: np.ndarray) -> list[np.ndarray]:
+        """For each resting point, the target faces (indices into self.faces) it could image."""
+        w = self.world
+        return [faces_seen_from(w.rig, self.range_m, points[i:i + 1], tangents[i:i + 1],
+                                self.centroids, self.tree) for i in range(len(points))]
+
+    def mark_done(self, position: np.ndarray) -> None:
+        """Faces a finished panorama could have imaged leave the frontier, and so does the
+        frontier face it was for (the robot stops near, not exactly at, the planned point)."""
+        pos = np.atleast_2d(position)
+        self.tried[self._seen(pos, self.world.tangent_at(pos))[0]] = True
+        if self._frontier is not None:
+            self.tried[self._frontier] = True
+
+    def _open(self) -> np.ndarray:
+        imaged = self.world.coverage.best_res_mm2_per_px[self.faces] <= self.world.res_target
+        return ~(self.tried | imaged)
+
+    def next_stop(self) -> tuple[int, np.ndarray] | None:
+        """(passage, resting point) of the next panorama, or None when nothing is left open."""
+        while True:
+            idx = np.flatnonzero(self._open())
+            if idx.size == 0:
+                return None
+            f = idx[0]
+            near = np.asarray(self.rest_tree.query_ball_point(self.centroids[f], self.range_m))
+            covers = near[rig_sees(self.world.rig, self.range_m, self.rest[near],
+                                   self.rest_tangent[near],
+                                   np.repeat(self.centroids[f][None], near.size, axis=0))] \
+                if near.size else near
+            if covers.size == 0:
+                self.tried[f] = True  # no resting place sees it: skip, never retry
+                continue
+            open_ = self._open()
+            seen = self._seen(self.rest[covers], self.rest_tangent[covers])
+            gain = np.array([self.area[h][open_[h]].sum() for h in seen])
+            best = covers[int(np.argmax(gain))]
+            self._frontier = f
+            return int(self.passage[f]), self.rest[best]
+
+
+class PaperStops:
+    """The paper's imaging plan: one panorama on the centreline every 2R (R the camera range at
+    the target resolution), at the middle of each 2R of passage, in sweep order (eq. 8's
+    d / (2R) stops). It maps only part of the wall where the camera range does not span the
+    section; the mission's coverage tells how much."""
+
+    def __init__(self, world):
+        cave, r = world.cave, world.robot.radius_m
+        spacing = 2.0 * float(world.coverage._range_m())
+        stops = []
+        for k, p in enumerate(cave.passages):
+            start = 0.0 if p.parent is not None else max(float(p.station_m[0]), 0.0)
+            s = np.arange(start + 0.5 * spacing, float(p.station_m[-1]) + 1e-9, spacing)
+            key = s if p.parent is None else np.full(s.size, p.junction_station_m)
+            for si, ki in zip(s, key, strict=True):
+                stops.append((float(ki), k, float(si)))
+        stops.sort()
+        self.stops = [(k, resting_point(cave, k, s, 0.0, r)) for _, k, s in stops]
+        self.stops = [(k, pt) for k, pt in self.stops if np.isfinite(pt[2])]
+        self._next = 0
+
+    def mark_done(self, position: np.ndarray) -> None:
+        """Nothing to learn: the plan is fixed."""
+
+    def next_stop(self) -> tuple[int, np.ndarray] | None:
+        if self._next >= len(self.stops):
+            return None
+        self._next += 1
+        return self.stops[self._next - 1]

@@ -1,0 +1,89 @@
+"""Macro-actions of a SphereX team: what each robot is told to do next, as arrays over robots."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import IntEnum
+
+import numpy as np
+
+from caveswarm.errors import ConfigError
+
+
+class Act(IntEnum):
+    """Action kinds. Durations come from the physics, except HOLD's, which the caller sets."""
+
+    NONE = -1  # nothing new: a busy robot carries on, a free one stays free
+    IDLE = 0  # free until the next moment anything happens in the world
+    HOLD = 1  # stay and relay for `duration_s`
+    HOP = 2  # ballistic hop to `target` (robot centre resting on the floor, m)
+    PANORAMA = 3  # a full turret turn (60 s) plus the top camera
+    DESCEND = 4  # from Base 0 on the rim down the skylight to its foot
+    ASCEND = 5  # from the foot of the skylight up to Base 0
+
+
+ACT_NAMES = {a.value: a.name.lower() for a in Act}
+
+
+@dataclass
+class Actions:
+    """One order per robot (N rows): kind (N,) int, target (N, 3) m, duration_s (N,) s."""
+
+    kind: np.ndarray
+    target: np.ndarray
+    duration_s: np.ndarray
+
+    @classmethod
+    def none(cls, n: int) -> Actions:
+        return cls(np.full(n, Act.NONE, np.int64), np.full((n, 3), np.nan), np.zeros(n))
+
+    def __len__(self) -> int:
+        return int(self.kind.shape[0])
+
+    def set(self, robots: np.ndarray | int, kind: Act, target: np.ndarray | None = None,
+            duration_s: float | np.ndarray = 0.0) -> Actions:
+        """Give `robots` the order `kind` (in place; returns self for chaining)."""
+        idx = np.atleast_1d(np.asarray(robots, np.int64))
+        self.kind[idx] = int(kind)
+        if target is not None:
+            self.target[idx] = np.asarray(target, np.float64).reshape(-1, 3)
+        self.duration_s[idx] = duration_s
+        return self
+
+    def validate(self, n: int) -> None:
+        """Shapes and kinds must fit a team of `n`; raises `ConfigError` naming the problem."""
+        if self.kind.shape != (n,) or self.target.shape != (n, 3) or self.duration_s.shape != (n,):
+            raise ConfigError("actions", (self.kind.shape, self.target.shape),
+                              f"must hold one row per robot ({n})")
+        bad = ~np.isin(self.kind, [a.value for a in Act])
+        if bad.any():
+            raise ConfigError("actions.kind", int(self.kind[bad][0]),
+                              f"must be one of {sorted(a.value for a in Act)}")
+        hop = self.kind == Act.HOP
+        if hop.any() and not np.isfinite(self.target[hop]).all():
+            raise ConfigError("actions.target", "NaN", "a hop needs a finite target")
+        hold = self.kind == Act.HOLD
+        if hold.any() and not (np.isfinite(self.duration_s[hold]) & (self.duration_s[hold] > 0)
+                               ).all():
+            raise ConfigError("actions.duration_s", self.duration_s[hold].tolist(),
+                              "a hold needs a finite duration > 0 s")
+
+
+def along_passage(cave, positions: np.ndarray, delta_m: np.ndarray | float,
+                  offset_m: np.ndarray | float = 0.0, radius_m: float = 0.15) -> np.ndarray:
+    """Resting positions `delta_m` further along each robot's passage, at lateral `offset_m`.
+
+    The station is clamped to the passage's ends. NaN rows where no floor is found there.
+    """
+    pos = np.asarray(positions, np.float64).reshape(-1, 3)
+    station, _, passage = cave.locate(pos)
+    delta = np.broadcast_to(np.asarray(delta_m, np.float64), station.shape)
+    offset = np.broadcast_to(np.asarray(offset_m, np.float64), station.shape)
+    out = np.full(pos.shape, np.nan)
+    for k in np.unique(passage):
+        sel = passage == k
+        p = cave.passages[int(k)]
+        s = np.clip(station[sel] + delta[sel], p.station_m[0], p.station_m[-1])
+        out[sel] = cave.floor_point(s, int(k), offset[sel])
+    out[:, 2] += radius_m
+    return out

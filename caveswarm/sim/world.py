@@ -1,0 +1,565 @@
+"""The world: a SphereX team in a cave, on an exact event-driven clock.
+
+`World(scenario)` builds the cave, the team (structure of arrays over robots), the radio and the
+coverage map. `step(actions)` starts the actions of free robots, advances the clock to the next
+moment a robot becomes free (or by a fixed tick), moves data through the radio over that
+interval, finishes actions that end, applies faults, and returns the events.
+
+Radio nodes: 0 is Base 0 (on the rim of the skylight, the base station), 1 is Base 1 (at the
+foot of the shaft, relaying to Base 0), 2 + i is mobile robot i. Of the scenario's `n_robots`
+(the paper's count, eq. 7) two are the bases, which stay put; the rest are mobile.
+Only data that reaches Base 0 counts as mapped.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from caveswarm.cave import Cave, generate, load_cave
+from caveswarm.config import Scenario
+from caveswarm.errors import CaveswarmError, ConfigError
+from caveswarm.mapping.camera import SphereXRig
+from caveswarm.mapping.coverage import CoverageMap
+from caveswarm.physics.body import MassBudget, SphereX, gravity_mps2
+from caveswarm.physics.hop import (
+    HopConfig,
+    execute_hops,
+    plan_hops,
+    skylight_ascent,
+    skylight_descent,
+)
+from caveswarm.radio.links import make_link_model
+from caveswarm.radio.network import Transport, routes_to_base
+from caveswarm.radio.relays import plan_relays
+from caveswarm.sim.actions import ACT_NAMES, Act, Actions
+from caveswarm.sim.events import MISSION, EventLog
+from caveswarm.sim.faults import draw_faults
+from caveswarm.sim.reach import faces_seen_from, resting_lattice
+
+STOWED, ACTIVE, FAILED = 0, 1, 2
+STATUS_NAMES = ("stowed", "active", "failed")
+# What each robot is doing, for the time accounting (index into World.time_in_s columns).
+ACTIVITIES = ("waiting", "idle", "holding", "hopping", "imaging", "descending", "ascending",
+              "failed")
+_ACTIVITY_OF = {Act.IDLE: 1, Act.HOLD: 2, Act.HOP: 3, Act.PANORAMA: 4, Act.DESCEND: 5,
+                Act.ASCEND: 6}
+_EPS_S = 1e-9
+_STREAMS = ("hops", "faults", "radio", "policy")
+
+
+@dataclass(frozen=True)
+class WorldOptions:
+    """Clock settings (s). `tick_s` switches to a fixed tick (for RL); `transport_step_s` is the
+    longest interval the radio is advanced in one go, which is also the resolution of the
+    delivery time; `idle_tick_s` is how far the clock moves when no robot is busy."""
+
+    tick_s: float | None = None
+    transport_step_s: float = 5.0
+    idle_tick_s: float = 10.0
+    descent_mode: str = "drop_and_brake"
+    mid_course: bool = True
+
+
+def build_cave(scenario: Scenario) -> Cave:
+    """The scenario's cave: loaded from `cave.file`, or generated from its spec and seed."""
+    if scenario.cave.file:
+        return load_cave(scenario.cave.file)
+    return generate(scenario.cave.spec(), scenario.seed)
+
+
+def team_size(scenario: Scenario, cave: Cave) -> int:
+    """Robots of the scenario, bases included: the number given, or (auto) the relay chain the
+    cave needs at the radio's range plus one explorer beyond the last relay."""
+    n = scenario.team.n_robots
+    if n == "auto":
+        n = plan_relays(cave, range_m=scenario.radio.range_m).n_robots
+    if n < 3:
+        raise ConfigError("team.n_robots", n, "must be >= 3 (Base 0, Base 1 and one mobile robot)")
+    return int(n)
+
+
+class World:
+    """State of one mission (see the module doc). All arrays are over the N mobile robots."""
+
+    def __init__(self, scenario: Scenario, cave: Cave | None = None,
+                 options: WorldOptions | None = None):
+        self.scenario = scenario
+        self.options = options or WorldOptions()
+        seeds = np.random.SeedSequence([0x5157, scenario.seed]).spawn(len(_STREAMS))
+        self.rng = {k: np.random.default_rng(s) for k, s in zip(_STREAMS, seeds, strict=True)}
+        self.cave = cave if cave is not None else build_cave(scenario)
+        self.g = gravity_mps2(self.cave.spec.body)
+        team = scenario.team
+        try:
+            self.robot = SphereX(budget=MassBudget(**team.budget), propellant=team.propellant,
+                                 propellant_kg=team.propellant_kg, **team.robot)
+        except TypeError as exc:
+            raise ConfigError("team.robot", sorted(team.robot), f"unknown field ({exc})") from None
+        self.hop_config = HopConfig()
+        self.n_total = team_size(scenario, self.cave)
+        n = self.n = self.n_total - 2
+
+        # Robot state (structure of arrays): everyone starts stowed at Base 0 on the rim.
+        self.t = 0.0
+        self.pos = np.tile(self.cave.base0, (n, 1))
+        self.fuel_kg = np.full(n, self.robot.propellant_kg)
+        self.status = np.full(n, STOWED, np.int64)
+        self.radio_ok = np.ones(n, bool)
+        self.busy_until = np.zeros(n)
+        self.action = np.full(n, Act.IDLE, np.int64)
+        self.action_start = np.zeros(n)
+        self.pending_pos = self.pos.copy()
+        self.time_in_s = np.zeros((n, len(ACTIVITIES)))
+        self.hard_landings = 0
+        self.last_delivery_s = 0.0
+        self.fuel_limited = team.propellant_limit
+        self.log = EventLog()
+
+        # Radio.
+        radio = scenario.radio
+        params = dict(radio.params)
+        if radio.model == "disk_los":
+            params["range_m"] = radio.range_m
+        else:
+            params["rng"] = self.rng["radio"]
+        self.link_model = make_link_model(radio.model, **params)
+        self.transport = Transport(self.n_total, radio.buffer_bytes, base=0)
+        self._links = None
+        self._routes = None
+        self._links_dirty = True
+        self.messages: dict[int, tuple[int, np.ndarray, np.ndarray]] = {}
+        self._msg_received: dict[int, int] = {}
+        self._n_delivered_rows = 0
+
+        # Mapping: what has been imaged, and what of it has been delivered to Base 0.
+        cam = scenario.camera
+        self.rig = SphereXRig(compression_ratio=cam.compression)
+        mission = scenario.mission
+        self.res_target = mission.resolution_mm2_per_px
+        self.coverage = CoverageMap(self.cave, self.rig, cam.criterion,
+                                    max_res_mm2_per_px=self.res_target)
+        self.delivered_res = np.full(self.coverage.n_faces, np.inf)
+        self.rest_points, self.rest_tangents = rest_lattice(self.cave, self.coverage,
+                                                            self.robot.radius_m)
+        self.target_mask = self.coverage.wall_mask() & mappable_faces(self.cave, self.coverage,
+                                                                      self.robot.radius_m)
+        self._target_area = float(self.coverage.area_m2[self.target_mask].sum())
+        self.delivered_fraction = 0.0
+        self.delivered_area_m2 = 0.0
+
+        self.faults = draw_faults(scenario.faults, n, self.rng["faults"])
+        self._rock_closed: list[tuple[int, float]] = []
+        self.done = False
+        self.outcome = ""
+
+    # -- views used by policies and the environment ----------------------------------------
+    @property
+    def free(self) -> np.ndarray:
+        """Robots that can take a new action now (not failed, not busy)."""
+        return (self.status != FAILED) & (self.busy_until <= self.t + _EPS_S)
+
+    @property
+    def node_positions(self) -> np.ndarray:
+        return np.vstack([self.cave.base0, self.cave.base1, self.pos])
+
+    def links(self):
+        """Radio links among all nodes at the current positions (cached until they change)."""
+        if self._links_dirty:
+            alive = np.concatenate([[True, True], self.radio_ok & (self.status != FAILED)])
+            self._links = self.link_model(self.node_positions, self.cave, alive=alive)
+            self._links = self._cut_by_rockfalls(self._links)
+            self._routes = routes_to_base(self._links, base=0, alive=alive)
+            self._links_dirty = False
+        return self._links, self._routes
+
+    def heading(self, robots: np.ndarray) -> np.ndarray:
+        """Yaw (rad) of robots: along the passage where they stand (panoramas use it)."""
+        t = self.tangent(robots)
+        return np.arctan2(t[:, 1], t[:, 0])
+
+    def tangent(self, robots: np.ndarray) -> np.ndarray:
+        """Unit passage tangent (N,3) at the robots' positions."""
+        return self.tangent_at(self.pos[robots])
+
+    def tangent_at(self, points: np.ndarray) -> np.ndarray:
+        """Unit passage tangent (N,3) of the passage nearest each point."""
+        station, _, passage = self.cave.locate(points)
+        out = np.zeros((len(points), 3))
+        for k in np.unique(passage):
+            sel = passage == k
+            p = self.cave.passages[int(k)]
+            i = np.clip(np.searchsorted(p.station_m, station[sel]), 0, len(p.station_m) - 1)
+            out[sel] = p.tangent[i]
+        return out
+
+    def connected(self) -> np.ndarray:
+        """Mobile robots with a radio route to Base 0 (N,)."""
+        _, routes = self.links()
+        return routes.reachable[2:]
+
+    # -- the clock -------------------------------------------------------------------------
+    def step(self, actions: Actions | None = None) -> list:
+        """Start the actions of free robots, advance to the next decision time, return events."""
+        if self.done:
+            raise CaveswarmError("the mission is over; build a new World to run another")
+        first = len(self.log)
+        if actions is not None:
+            actions.validate(self.n)
+            self._start(actions)
+        self._advance(self._next_time())
+        return self.log.events[first:]
+
+    def _next_time(self) -> float:
+        t = self.t
+        limit = self.scenario.mission.time_limit_s
+        if self.options.tick_s is not None:
+            return min(t + self.options.tick_s, limit)
+        busy = self.busy_until[(self.status != FAILED) & (self.busy_until > t + _EPS_S)]
+        nxt = float(busy.min()) if busy.size else t + self.options.idle_tick_s
+        return min(nxt, self.faults.next_time(t), limit)
+
+    def _advance(self, t_next: float) -> None:
+        t0 = self.t
+        t_end = self._move_data(t0, t_next)
+        dt = t_end - t0
+        activity = np.where(self.status == FAILED, ACTIVITIES.index("failed"),
+                            np.where(self.busy_until > t0 + _EPS_S,
+                                     [_ACTIVITY_OF.get(Act(a), 1) for a in self.action], 1))
+        activity = np.where((self.status == STOWED) & (self.busy_until <= t0 + _EPS_S), 0,
+                            activity)
+        np.add.at(self.time_in_s, (np.arange(self.n), activity), dt)
+        self.t = t_end
+        if not self.done:
+            self._finish_actions(t_end)
+            self._apply_faults(t_end)
+            if t_end >= self.scenario.mission.time_limit_s - _EPS_S:
+                self.done, self.outcome = True, "time_limit"
+                self.log.add(t_end, MISSION, "mission", "time_limit",
+                             delivered_fraction=self.delivered_fraction)
+
+    # -- starting actions ------------------------------------------------------------------
+    def _start(self, actions: Actions) -> None:
+        t = self.t
+        free = self.free
+        kind = np.where(free, actions.kind, Act.NONE)
+        stowed = self.status == STOWED
+        for k in (Act.HOLD, Act.IDLE):
+            idx = np.flatnonzero(kind == k)
+            for i in idx:
+                dur = float(actions.duration_s[i]) if k == Act.HOLD else 0.0
+                self._begin(i, k, dur)
+        refuse = lambda i, a, why: self.log.add(t, i, ACT_NAMES[a], "refused", reason=why)  # noqa: E731
+
+        for i in np.flatnonzero(kind == Act.PANORAMA):
+            if stowed[i]:
+                refuse(i, Act.PANORAMA, "on the surface (descend first)")
+            else:
+                self._begin(i, Act.PANORAMA, self.rig.panorama_duration_s)
+
+        depth = self.cave.base0[2] - self.cave.base1[2]
+        for k, fn, want in ((Act.DESCEND, skylight_descent, True),
+                            (Act.ASCEND, skylight_ascent, False)):
+            idx = np.flatnonzero(kind == k)
+            if idx.size == 0:
+                continue
+            ok_place = stowed[idx] if want else ~stowed[idx] & self._at_foot(idx)
+            mode = self.options.descent_mode if want else "burn_coast"
+            cost = fn(np.full(idx.size, depth), self.g, fuel_kg=self._usable_fuel(idx),
+                      robot=self.robot, mode=mode)
+            for j, i in enumerate(idx):
+                if not ok_place[j]:
+                    refuse(i, k, "not at the top of the shaft" if want else
+                           "not at the foot of the shaft")
+                elif not cost["feasible"][j]:
+                    refuse(i, k, "not enough propellant")
+                else:
+                    self.fuel_kg[i] -= cost["propellant_kg"][j]
+                    self.pending_pos[i] = self._foot_position(i) if want else self.cave.base0
+                    self._begin(i, k, float(cost["t_s"][j]),
+                                propellant_kg=float(cost["propellant_kg"][j]))
+
+        idx = np.flatnonzero(kind == Act.HOP)
+        if idx.size:
+            self._start_hops(idx, actions.target[idx], stowed)
+
+    def _start_hops(self, idx: np.ndarray, target: np.ndarray, stowed: np.ndarray) -> None:
+        t = self.t
+        on_surface = stowed[idx]
+        for i in idx[on_surface]:
+            self.log.add(t, i, "hop", "refused", reason="on the surface (descend first)")
+        idx, target = idx[~on_surface], target[~on_surface]
+        if idx.size == 0:
+            return
+        plan = plan_hops(self.cave, self.pos[idx], target, fuel_kg=self._usable_fuel(idx),
+                         robot=self.robot, g=self.g, config=self.hop_config)
+        crossing = self._crosses_rockfall(self.pos[idx], target)
+        ok = plan.feasible & ~crossing
+        names = plan.reason_names()
+        for j in np.flatnonzero(~ok):
+            why = "a rock fall closes the passage" if crossing[j] else names[j].lower()
+            self.log.add(t, idx[j], "hop", "refused", reason=why, target=target[j])
+        if not ok.any():
+            return
+        sel = np.flatnonzero(ok)
+        rows = idx[sel]
+        out = execute_hops(_subset_plan(plan, sel), self.rng["hops"], self.g,
+                           fuel_kg=self._usable_fuel(rows), robot=self.robot,
+                           mid_course=self.options.mid_course, config=self.hop_config)
+        landing = out.landing.copy()
+        # A landing off the floor (or not resting on it) settles at the planned target: the
+        # mid-course correction and the braking burn absorb the residual miss.
+        fz = self.cave.floor_z(landing[:, :2])
+        bad = ~np.isfinite(fz) | (out.miss_m > 0.5 * self.cave.spec.width_m)
+        landing[bad] = target[sel][bad]
+        landing[~bad, 2] = fz[~bad] + self.robot.radius_m
+        for j, i in enumerate(rows):
+            self.fuel_kg[i] -= out.propellant_kg[j]
+            self.pending_pos[i] = landing[j]
+            self._begin(i, Act.HOP, float(out.t_flight_s[j]),
+                        propellant_kg=float(out.propellant_kg[j]), target=target[sel][j],
+                        hard=bool(out.hard_landing[j]))
+
+    def _usable_fuel(self, idx: np.ndarray) -> np.ndarray:
+        """Propellant the physics may spend: what is on board, or (no limit) a full load."""
+        if self.fuel_limited:
+            return np.maximum(self.fuel_kg[idx], 0.0)
+        return np.full(len(idx), self.robot.propellant_kg)
+
+    def _begin(self, i: int, kind: Act, duration_s: float, **detail) -> None:
+        self.action[i] = kind
+        self.action_start[i] = self.t
+        self.busy_until[i] = self.t + duration_s
+        if kind != Act.IDLE:
+            self.log.add(self.t, i, ACT_NAMES[kind], "started", duration_s=duration_s, **detail)
+        if kind == Act.HOP:
+            self._hard = getattr(self, "_hard", {})
+            self._hard[i] = detail.get("hard", False)
+
+    # -- finishing actions -----------------------------------------------------------------
+    def _finish_actions(self, t: float) -> None:
+        ending = np.flatnonzero((self.status != FAILED) & (self.busy_until <= t + _EPS_S)
+                                & (self.action != Act.IDLE))
+        if ending.size == 0:
+            return
+        kinds = self.action[ending]
+        moved = np.isin(kinds, [Act.HOP, Act.DESCEND, Act.ASCEND])
+        if moved.any():
+            rows = ending[moved]
+            self.pos[rows] = self.pending_pos[rows]
+            self._links_dirty = True
+        for i, k in zip(ending, kinds, strict=True):
+            if k == Act.DESCEND:
+                self.status[i] = ACTIVE
+            elif k == Act.ASCEND:
+                self.status[i] = STOWED
+        pano = ending[kinds == Act.PANORAMA]
+        if pano.size:
+            self._capture(pano)
+        for i, k in zip(ending, kinds, strict=True):
+            if k == Act.HOP and self._hard.pop(int(i), False):
+                self.hard_landings += 1
+                self.log.add(t, i, "hop", "hard_landing")
+                if self.rng["faults"].random() < self.faults.hard_landing_failure_prob:
+                    self._fail(int(i), t, "hard landing")
+                    continue
+            if k != Act.PANORAMA:
+                self.log.add(t, i, ACT_NAMES[int(k)], "done", pos=self.pos[i])
+            self.action[i] = Act.IDLE
+
+    def _capture(self, robots: np.ndarray) -> None:
+        """Panoramas that finished: update the imaged map, queue one data message per robot."""
+        res = self.coverage.capture(self.pos[robots], self.heading(robots),
+                                    t_s=self.action_start[robots], robot_ids=robots)
+        n_bytes = np.round(res.data_bytes).astype(np.int64)
+        ids = self.transport.generate(robots + 2, n_bytes, self.t)
+        # The map records which robot gave each improved face its new best value.
+        by = self.coverage.robot[res.improved]
+        for j, i in enumerate(robots):
+            faces = res.improved[by == i]
+            vals = self.coverage.best_res_mm2_per_px[faces]
+            sel = faces
+            if ids[j] >= 0:
+                self.messages[int(ids[j])] = (int(n_bytes[j]), faces, vals)
+            self.log.add(self.t, i, "panorama", "done", faces_improved=int(sel.size),
+                         bytes=int(n_bytes[j]), queued=bool(ids[j] >= 0))
+
+    # -- radio -----------------------------------------------------------------------------
+    def _move_data(self, t0: float, t1: float) -> float:
+        """Advance the transport over [t0, t1] in short steps; returns where time stopped
+        (earlier than t1 if the mission completed on the way)."""
+        t = t0
+        while t < t1 - _EPS_S:
+            dt = min(self.options.transport_step_s, t1 - t)
+            if self.transport.buffered_bytes:
+                links, routes = self.links()
+                before = self.transport.delivered_bytes
+                self.transport.step(links, routes, t, dt)
+                if self.transport.delivered_bytes > before:
+                    self.last_delivery_s = t + dt
+                if self._account_deliveries() and self._mission_complete():
+                    self.done, self.outcome = True, "complete"
+                    self.log.add(t + dt, MISSION, "mission", "complete",
+                                 delivered_fraction=self.delivered_fraction)
+                    return t + dt
+            t += dt
+        return t1
+
+    def _account_deliveries(self) -> bool:
+        rows = self.transport.delivered()
+        new = slice(self._n_delivered_rows, len(rows["msg_id"]))
+        self._n_delivered_rows = len(rows["msg_id"])
+        done_any = False
+        for mid, nb in zip(rows["msg_id"][new], rows["bytes"][new], strict=True):
+            mid = int(mid)
+            self._msg_received[mid] = self._msg_received.get(mid, 0) + int(nb)
+            if mid in self.messages and self._msg_received[mid] >= self.messages[mid][0]:
+                _, faces, vals = self.messages.pop(mid)
+                np.minimum.at(self.delivered_res, faces, vals)
+                done_any = True
+        if done_any:
+            ok = self.target_mask & (self.delivered_res <= self.res_target)
+            self.delivered_area_m2 = float(self.coverage.area_m2[ok].sum())
+            self.delivered_fraction = self.delivered_area_m2 / max(self._target_area, 1e-12)
+        return done_any
+
+    def _mission_complete(self) -> bool:
+        return self.delivered_fraction >= self.scenario.mission.coverage_fraction - 1e-12
+
+    # -- faults ----------------------------------------------------------------------------
+    def _apply_faults(self, t: float) -> None:
+        for i in np.flatnonzero((self.faults.robot_fail_s <= t + _EPS_S) & (self.status != FAILED)):
+            self._fail(int(i), t, "random failure")
+        lost = (self.faults.radio_fail_s <= t + _EPS_S) & self.radio_ok & (self.status != FAILED)
+        for i in np.flatnonzero(lost):
+            self.radio_ok[i] = False
+            self.transport.fail(np.array([i + 2]))
+            self._links_dirty = True
+            self.log.add(t, i, "radio", "failed")
+        for tf, passage, station in self.faults.rockfalls:
+            if tf <= t + _EPS_S and (passage, station) not in self._rock_closed:
+                self._rock_closed.append((passage, station))
+                self._links_dirty = True
+                self.log.add(t, MISSION, "rockfall", "closed", passage=passage, station_m=station)
+
+    def _fail(self, i: int, t: float, why: str) -> None:
+        self.status[i] = FAILED
+        self.busy_until[i] = t
+        self.action[i] = Act.IDLE
+        if self.radio_ok[i]:
+            self.transport.fail(np.array([i + 2]))
+        self._links_dirty = True
+        self.log.add(t, i, "robot", "failed", reason=why)
+
+    def _crosses_rockfall(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        out = np.zeros(len(a), bool)
+        if not self._rock_closed:
+            return out
+        sa, _, pa = self.cave.locate(a)
+        sb, _, pb = self.cave.locate(b)
+        for passage, station in self._rock_closed:
+            out |= ((pa == passage) | (pb == passage)) & \
+                   ((np.minimum(sa, sb) <= station) & (np.maximum(sa, sb) >= station))
+        return out
+
+    def _cut_by_rockfalls(self, links):
+        if not self._rock_closed or links.n_links == 0:
+            return links
+        pos = self.node_positions
+        cut = self._crosses_rockfall(pos[links.pairs[:, 0]], pos[links.pairs[:, 1]])
+        if not cut.any():
+            return links
+        keep = ~cut
+        return type(links)(links.n_nodes, links.pairs[keep], links.dist_m[keep], links.los[keep],
+                           links.quality[keep], links.rate_bps[keep],
+                           links.snr_db[keep] if links.snr_db.size else links.snr_db)
+
+    # -- places ----------------------------------------------------------------------------
+    def _foot_position(self, i: int) -> np.ndarray:
+        """Where robot i lands at the foot of the shaft: spread on a ring around Base 1 so
+        robots do not stack."""
+        r = 0.5 * min(self.cave.spec.skylight_radius_m, 0.5 * self.cave.spec.width_m)
+        a = 2.0 * math.pi * (i % 8) / 8.0
+        xy = self.cave.base1[:2] + r * np.array([math.cos(a), math.sin(a)])
+        z = self.cave.floor_z(xy[None])[0]
+        if not np.isfinite(z):
+            return self.cave.base1.copy()
+        return np.array([xy[0], xy[1], z + self.robot.radius_m])
+
+    def _at_foot(self, idx: np.ndarray) -> np.ndarray:
+        d = np.linalg.norm(self.pos[idx, :2] - self.cave.base1[:2], axis=1)
+        return d <= self.cave.spec.skylight_radius_m
+
+    # -- summary ---------------------------------------------------------------------------
+    def summary(self) -> dict[str, float]:
+        """Headline figures of the mission so far."""
+        ledger = self.transport.ledger()
+        panoramas = self.log.select(action="panorama", outcome="done")
+        return {
+            "time_s": self.t,
+            "outcome": self.outcome or "running",
+            "robots": self.n_total,
+            "mobile_robots": self.n,
+            "failed": int((self.status == FAILED).sum()),
+            "delivered_fraction": self.delivered_fraction,
+            "imaged_fraction": float(self.coverage.fraction_mapped(self.res_target,
+                                                                   self.target_mask)),
+            "fuel_used_kg": float(self.robot.propellant_kg * self.n - self.fuel_kg.sum()),
+            "fuel_shortfall_kg": float(np.maximum(-self.fuel_kg, 0.0).sum()),
+            "robots_short_of_fuel": int((self.fuel_kg < 0).sum()),
+            "max_fuel_used_kg": float((self.robot.propellant_kg - self.fuel_kg).max()),
+            "last_delivery_s": self.last_delivery_s,
+            "bytes_generated": int(ledger["generated"]),
+            "bytes_delivered": int(ledger["delivered"]),
+            "bytes_dropped": int(sum(ledger["dropped"].values())),
+            "panoramas": len(panoramas),
+            "last_image_s": max((e.t_s for e in panoramas), default=0.0),
+            "hops": len(self.log.select(action="hop", outcome="done")),
+            "hard_landings": self.hard_landings,
+        }
+
+    def time_breakdown(self) -> dict[str, float]:
+        """Robot-seconds spent in each activity, summed over the team."""
+        return {a: float(self.time_in_s[:, k].sum()) for k, a in enumerate(ACTIVITIES)}
+
+
+def mappable_faces(cave: Cave, coverage: CoverageMap, radius_m: float) -> np.ndarray:
+    """Faces the rig could image at the target resolution from some resting place on the floor.
+
+    The mission's coverage goal is a fraction of these: a wall farther than the camera range
+    from every resting place, or outside every field of view from them, cannot be imaged at
+    that resolution at all (in the paper's 4 m x 3 m tube at 5 mm^2/px the crown of the roof is
+    such a wall). Geometry only (`sim.reach`); occlusion is left to the real images.
+    """
+    reach = coverage._range_m()
+    pts, tangents = rest_lattice(cave, coverage, radius_m)
+    mask = np.zeros(coverage.n_faces, bool)
+    mask[faces_seen_from(coverage.rig, reach, pts, tangents, coverage.centroids,
+                         coverage_tree(coverage))] = True
+    return mask
+
+
+def rest_lattice(cave: Cave, coverage: CoverageMap, radius_m: float
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """The resting places considered for panoramas: stations half the camera range apart (at
+    most 2 m), five lateral offsets across the floor."""
+    step = float(np.clip(coverage._range_m() / 2.0, 0.25, 2.0))
+    return resting_lattice(cave, radius_m, step, offsets_frac=(-1.0, -0.5, 0.0, 0.5, 1.0))
+
+
+def coverage_tree(coverage: CoverageMap):
+    """KD-tree over all face centroids (built once per coverage map)."""
+    from scipy.spatial import cKDTree
+
+    if getattr(coverage, "_all_tree", None) is None:
+        coverage._all_tree = cKDTree(coverage.centroids)
+    return coverage._all_tree
+
+
+def _subset_plan(plan, sel: np.ndarray):
+    """Rows `sel` of a HopPlan (all its arrays share the first axis)."""
+    from dataclasses import fields, replace
+
+    return replace(plan, **{f.name: getattr(plan, f.name)[sel] for f in fields(plan)})
