@@ -75,6 +75,12 @@ class Cave:
             RayCaster(vertices, faces, ray_backend),
         )
 
+    @cached_property
+    def face_normals(self) -> np.ndarray:
+        """Unit outward normals (F,3); kept here because trimesh re-hashes the mesh to validate
+        its own cache on every access, which costs milliseconds on a large cave."""
+        return np.asarray(self.mesh.face_normals)
+
     @property
     def ray_backend(self) -> str:
         return self.rays.backend
@@ -155,7 +161,7 @@ class Cave:
         dist, face = self.rays.first_hit(pts, d)
         hit = face >= 0
         out = np.zeros(len(pts), dtype=bool)
-        out[hit] = self.mesh.face_normals[face[hit]] @ _UP > 0.0
+        out[hit] = self.face_normals[face[hit]] @ _UP > 0.0
         return out
 
     def locate(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
