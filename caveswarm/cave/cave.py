@@ -95,13 +95,29 @@ class Cave:
         return pts, pid, idx, cKDTree(pts[:, :2])
 
     @cached_property
-    def _surface(self) -> tuple[cKDTree, np.ndarray, np.ndarray]:
-        """KD-tree over mesh vertices, and their incident faces in CSR form (start, faces)."""
+    def _surface(self) -> dict[str, np.ndarray | cKDTree | float]:
+        """Search structures for exact nearest-surface queries.
+
+        The faces around the nearest vertex give an upper bound d0 on the distance; the closest
+        point then lies on a face whose centroid is within d0 plus that face's circumradius.
+        Small faces are found with a KD-tree over their centroids; the few large ones (end
+        caps, the shaft's lid, slivers of the unions) by a bounding-sphere test.
+        """
+        tri = self.mesh.triangles
+        centroid = tri.mean(axis=1)
+        radius = np.linalg.norm(tri - centroid[:, None, :], axis=2).max(axis=1)
+        # The 1 % largest faces go to the bounding-sphere test, so the ball around each point
+        # (its distance bound plus the largest small-face radius) stays small.
+        small = radius <= 1.05 * np.quantile(radius, 0.99)
+        idx_small = np.flatnonzero(small)
         faces = self.mesh.faces
         order = np.argsort(faces.ravel(), kind="stable")
         counts = np.bincount(faces.ravel(), minlength=len(self.mesh.vertices))
-        start = np.concatenate([[0], np.cumsum(counts)])
-        return cKDTree(self.mesh.vertices), start, order // 3
+        return {"vertices": cKDTree(self.mesh.vertices),
+                "inc_start": np.concatenate([[0], np.cumsum(counts)]), "inc": order // 3,
+                "centroids": cKDTree(centroid[idx_small]), "small": idx_small,
+                "r_small": float(radius[idx_small].max(initial=0.0)),
+                "big": np.flatnonzero(~small), "c_big": centroid[~small], "r_big": radius[~small]}
 
     @cached_property
     def centerline(self) -> nx.Graph:
@@ -201,33 +217,47 @@ class Cave:
         """Height of the ceiling (the lid, in the shaft) over plan points; NaN off the cave."""
         return self._vertical(xy, 1.0)
 
-    def clearance(self, points: np.ndarray, k: int = 12) -> np.ndarray:
+    def clearance(self, points: np.ndarray) -> np.ndarray:
         """Signed distance (m) to the nearest cave surface: positive inside the free space.
 
-        Exact point-to-triangle distances over the faces around the `k` nearest mesh vertices.
+        Exact: point-to-triangle distances over every face that can hold the closest point
+        (see `_surface`), not an approximation from nearby vertices.
         """
         pts = np.asarray(points, np.float64).reshape(-1, 3)
-        tree, start, incident = self._surface
-        verts, faces = self.mesh.vertices, self.mesh.faces
+        s = self._surface
+        tri = self.mesh.triangles
         out = np.empty(len(pts))
-        for lo in range(0, len(pts), 8192):
-            p = pts[lo : lo + 8192]
-            _, vi = tree.query(p, k=min(k, len(verts)))
-            vi = vi.reshape(len(p), -1)
-            # Candidate faces of each point: all faces incident to its nearest vertices (CSR).
-            n_inc = (start[vi + 1] - start[vi]).sum(axis=1)
-            owner = np.repeat(np.arange(len(p)), n_inc)
-            first = np.repeat(start[vi.ravel()], start[vi.ravel() + 1] - start[vi.ravel()])
-            run = np.arange(first.size) - np.repeat(
-                np.concatenate([[0], np.cumsum(start[vi.ravel() + 1] - start[vi.ravel()])[:-1]]),
-                start[vi.ravel() + 1] - start[vi.ravel()],
-            )
-            cand = incident[first + run]
-            d2 = _point_triangle_dist2(p[owner], verts[faces[cand]])
-            best = np.full(len(p), np.inf)
-            np.minimum.at(best, owner, d2)
-            out[lo : lo + 8192] = np.sqrt(best)
+        for lo in range(0, len(pts), 4096):
+            p = pts[lo : lo + 4096]
+            _, v = s["vertices"].query(p)
+            d0 = self._incident_distance(p, v)
+            lists = s["centroids"].query_ball_point(p, d0 + s["r_small"] + 1e-9)
+            counts = np.fromiter((len(x) for x in lists), np.int64, len(lists))
+            owner = np.repeat(np.arange(len(p)), counts)
+            cand = s["small"][np.concatenate([np.asarray(x, np.int64) for x in lists])] \
+                if counts.sum() else np.zeros(0, np.int64)
+            if s["big"].size:
+                gap = np.linalg.norm(p[:, None, :] - s["c_big"][None], axis=2) - s["r_big"]
+                bi, bj = np.nonzero(gap <= d0[:, None] + 1e-9)
+                owner = np.concatenate([owner, bi])
+                cand = np.concatenate([cand, s["big"][bj]])
+            best = d0 ** 2
+            np.minimum.at(best, owner, _point_triangle_dist2(p[owner], tri[cand]))
+            out[lo : lo + 4096] = np.sqrt(best)
         return np.where(self.contains(pts), out, -out)
+
+    def _incident_distance(self, p: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Exact distance from each point to the faces around its nearest vertex: an upper
+        bound on its distance to the surface, tight enough to keep the search small."""
+        s = self._surface
+        lo, hi = s["inc_start"][v], s["inc_start"][v + 1]
+        n = hi - lo
+        owner = np.repeat(np.arange(len(p)), n)
+        pos = np.arange(owner.size) - np.repeat(np.cumsum(n) - n, n)
+        faces = s["inc"][np.repeat(lo, n) + pos]
+        best = np.full(len(p), np.inf)
+        np.minimum.at(best, owner, _point_triangle_dist2(p[owner], self.mesh.triangles[faces]))
+        return np.sqrt(best)
 
     def occluded(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """True where the segment a->b is blocked by the cave (line of sight), (N,)."""

@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -147,7 +148,7 @@ class CoverageMap:
             rng /= cos_corner**1.5
         return rng
 
-    @property
+    @cached_property
     def query_radius_m(self) -> float:
         """Largest camera-to-centroid distance at which a face can still pass the criterion, m.
 
