@@ -15,9 +15,10 @@ from __future__ import annotations
 import numpy as np
 
 from caveswarm.errors import ConfigError
-from caveswarm.policies.moves import PaperStops, StopPlanner, next_waypoint, resting_point
+from caveswarm.policies.moves import PaperStops, StopPlanner
 from caveswarm.radio.relays import plan_relays
 from caveswarm.sim.actions import Act, Actions
+from caveswarm.sim.routes import next_waypoint, resting_point
 from caveswarm.sim.world import ACTIVE, FAILED, STOWED, World
 
 # Hops are at most this long (m): the paper's relay spacing, so hop costs match its t_h1.
@@ -81,22 +82,36 @@ class BucketBrigade:
     def act(self, world: World) -> Actions:
         actions = Actions.none(world.n)
         free = world.free
-        refused = free & (self.last_order == Act.HOP) & \
+        refused = free & np.isin(self.last_order, [Act.HOP, Act.TRAVEL]) & \
             (np.linalg.norm(world.pos - self.last_pos, axis=1) < 1e-9)
         self.hop_cap[refused] = np.maximum(self.hop_cap[refused] / 2.0, 1.0)
-        moved = free & ~refused & (self.last_order == Act.HOP)
+        moved = free & ~refused & np.isin(self.last_order, [Act.HOP, Act.TRAVEL])
         self.hop_cap[moved] = self.max_hop_m
 
         descend = free & (world.status == STOWED)
         actions.set(np.flatnonzero(descend), Act.DESCEND)
         slots = self._roles(world)
         busy_relays = 0  # relays on their way to a slot (or still descending)
+        relay = np.array(list(slots), np.int64)
+        slot = np.array(list(slots.values()), np.int64)
+        arrived = np.zeros(world.n, bool)
+        if relay.size:
+            arrived[relay] = np.linalg.norm(world.pos[relay] - self.slot_point[slot],
+                                            axis=1) < ARRIVE_M
         for i, k in slots.items():
+            if arrived[i] and free[i]:
+                continue  # in place: relaying needs no order
             if not free[i] or world.status[i] != ACTIVE:
                 busy_relays += world.status[i] != FAILED and not free[i]
                 continue
+            point = self.slot_point[k]
+            far = np.linalg.norm(world.pos[i] - point) > self.hop_cap[i]
+            if far and not refused[i]:
+                actions.set(i, Act.TRAVEL, point)  # the whole way in one macro-action
+                busy_relays += 1
+                continue
             target = self._toward(world, i, int(self.slot_passage[k]), float(self.slot_station[k]),
-                                  self.slot_point[k])
+                                  point)
             if target is None or (refused[i] and self.hop_cap[i] <= 1.0):
                 actions.set(i, Act.IDLE)  # in place, or cannot get any closer
             else:

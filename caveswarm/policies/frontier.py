@@ -11,8 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from caveswarm.policies.moves import StopPlanner, next_waypoint, resting_point
+from caveswarm.policies.moves import StopPlanner
 from caveswarm.sim.actions import Act, Actions
+from caveswarm.sim.routes import next_waypoint, resting_point
 from caveswarm.sim.world import ACTIVE, FAILED, STOWED, World
 
 MAX_HOP_M = 30.0

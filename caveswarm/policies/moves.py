@@ -1,45 +1,12 @@
-"""Movement and imaging helpers shared by the scripted policies.
-
-Robots travel along passage centrelines in hops no longer than a cap (30 m by default, the
-paper's relay spacing), halving the hop after a refusal (a bend or a boulder in the way).
-"""
+"""Where to take panoramas: the imaging plans shared by the scripted policies."""
 
 from __future__ import annotations
 
 import numpy as np
 from scipy.spatial import cKDTree
 
-from caveswarm.cave import Cave
 from caveswarm.sim.reach import faces_seen_from, rig_sees
-
-# Stations closer than this count as the same place (m).
-ARRIVED_M = 0.3
-
-
-def next_waypoint(cave: Cave, passage: int, station: float, goal_passage: int,
-                  goal_station: float, max_hop_m: float) -> tuple[int, float]:
-    """(passage, station) of the next hop toward a goal, through the junction if the goal is on
-    another passage (branches leave the main passage, number 0)."""
-    if passage == goal_passage:
-        delta = float(np.clip(goal_station - station, -max_hop_m, max_hop_m))
-        return passage, station + delta
-    if passage != 0:  # leave the branch through its junction
-        if station > ARRIVED_M:
-            return passage, max(station - max_hop_m, 0.0)
-        return 0, float(cave.passages[passage].junction_station_m)
-    junction = float(cave.passages[goal_passage].junction_station_m)
-    if abs(station - junction) > ARRIVED_M:
-        return 0, station + float(np.clip(junction - station, -max_hop_m, max_hop_m))
-    return goal_passage, min(max_hop_m, goal_station)
-
-
-def resting_point(cave: Cave, passage: int, station: float, offset_m: float,
-                  radius_m: float) -> np.ndarray:
-    p = cave.passages[passage]
-    s = float(np.clip(station, p.station_m[0], p.station_m[-1]))
-    point = cave.floor_point(s, passage, offset_m)[0]
-    point[2] += radius_m
-    return point
+from caveswarm.sim.routes import resting_point
 
 
 class StopPlanner:

@@ -20,6 +20,7 @@ class Act(IntEnum):
     PANORAMA = 3  # a full turret turn (60 s) plus the top camera
     DESCEND = 4  # from Base 0 on the rim down the skylight to its foot
     ASCEND = 5  # from the foot of the skylight up to Base 0
+    TRAVEL = 6  # a route of hops along the passages to `target` (one macro-action)
 
 
 ACT_NAMES = {a.value: a.name.lower() for a in Act}
@@ -59,7 +60,7 @@ class Actions:
         if bad.any():
             raise ConfigError("actions.kind", int(self.kind[bad][0]),
                               f"must be one of {sorted(a.value for a in Act)}")
-        hop = self.kind == Act.HOP
+        hop = np.isin(self.kind, [Act.HOP, Act.TRAVEL])
         if hop.any() and not np.isfinite(self.target[hop]).all():
             raise ConfigError("actions.target", "NaN", "a hop needs a finite target")
         hold = self.kind == Act.HOLD

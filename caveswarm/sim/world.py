@@ -38,6 +38,7 @@ from caveswarm.sim.actions import ACT_NAMES, Act, Actions
 from caveswarm.sim.events import MISSION, EventLog
 from caveswarm.sim.faults import draw_faults
 from caveswarm.sim.reach import faces_seen_from, resting_lattice
+from caveswarm.sim.routes import route
 
 STOWED, ACTIVE, FAILED = 0, 1, 2
 STATUS_NAMES = ("stowed", "active", "failed")
@@ -45,7 +46,7 @@ STATUS_NAMES = ("stowed", "active", "failed")
 ACTIVITIES = ("waiting", "idle", "holding", "hopping", "imaging", "descending", "ascending",
               "failed")
 _ACTIVITY_OF = {Act.IDLE: 1, Act.HOLD: 2, Act.HOP: 3, Act.PANORAMA: 4, Act.DESCEND: 5,
-                Act.ASCEND: 6}
+                Act.ASCEND: 6, Act.TRAVEL: 3}
 _EPS_S = 1e-9
 _STREAMS = ("hops", "faults", "radio", "policy")
 
@@ -61,6 +62,7 @@ class WorldOptions:
     idle_tick_s: float = 10.0
     descent_mode: str = "drop_and_brake"
     mid_course: bool = True
+    travel_hop_m: float = 30.0
 
 
 def build_cave(scenario: Scenario) -> Cave:
@@ -281,46 +283,87 @@ class World:
                     self._begin(i, k, float(cost["t_s"][j]),
                                 propellant_kg=float(cost["propellant_kg"][j]))
 
-        idx = np.flatnonzero(kind == Act.HOP)
+        idx = np.flatnonzero(np.isin(kind, [Act.HOP, Act.TRAVEL]))
         if idx.size:
-            self._start_hops(idx, actions.target[idx], stowed)
+            self._start_hops(idx, actions.target[idx], stowed, kind[idx] == Act.TRAVEL)
 
-    def _start_hops(self, idx: np.ndarray, target: np.ndarray, stowed: np.ndarray) -> None:
+    def _start_hops(self, idx: np.ndarray, target: np.ndarray, stowed: np.ndarray,
+                    travel: np.ndarray) -> None:
+        """Hops and travels (routes of hops), all legs planned in one batched call.
+
+        A travel flies its legs back to back; it stops at the last leg before one that cannot
+        be flown (or, with the propellant limit, that the robot cannot afford), and is refused
+        only if its first leg cannot. Landing errors of inner legs are taken up by the next
+        leg; the last leg's landing error stands.
+        """
         t = self.t
         on_surface = stowed[idx]
-        for i in idx[on_surface]:
-            self.log.add(t, i, "hop", "refused", reason="on the surface (descend first)")
-        idx, target = idx[~on_surface], target[~on_surface]
+        for i, tr in zip(idx[on_surface], travel[on_surface], strict=True):
+            self.log.add(t, i, "travel" if tr else "hop", "refused",
+                         reason="on the surface (descend first)")
+        keep = ~on_surface
+        idx, target, travel = idx[keep], target[keep], travel[keep]
         if idx.size == 0:
             return
-        plan = plan_hops(self.cave, self.pos[idx], target, fuel_kg=self._usable_fuel(idx),
-                         robot=self.robot, g=self.g, config=self.hop_config)
-        crossing = self._crosses_rockfall(self.pos[idx], target)
-        ok = plan.feasible & ~crossing
+        legs = [route(self.cave, self.pos[i], target[j], self.options.travel_hop_m,
+                      self.robot.radius_m) if travel[j] else target[j][None]
+                for j, i in enumerate(idx)]
+        n_legs = np.array([len(x) for x in legs])
+        owner = np.repeat(np.arange(idx.size), n_legs)
+        ends = np.concatenate(legs)
+        first = np.concatenate([[0], np.cumsum(n_legs)[:-1]])
+        starts = np.concatenate([np.vstack([self.pos[i][None], leg[:-1]])
+                                 for i, leg in zip(idx, legs, strict=True)])
+        fuel = self._usable_fuel(idx)
+        plan = plan_hops(self.cave, starts, ends, fuel_kg=fuel[owner], robot=self.robot,
+                         g=self.g, config=self.hop_config)
+        ok_leg = plan.feasible & ~self._crosses_rockfall(starts, ends)
+        spent = np.where(ok_leg, plan.propellant_kg, np.inf)
         names = plan.reason_names()
-        for j in np.flatnonzero(~ok):
-            why = "a rock fall closes the passage" if crossing[j] else names[j].lower()
-            self.log.add(t, idx[j], "hop", "refused", reason=why, target=target[j])
-        if not ok.any():
+        flown = []  # (robot row, number of legs flown)
+        for j in range(idx.size):
+            lo, n = first[j], n_legs[j]
+            good = np.cumprod(ok_leg[lo:lo + n]).astype(bool)
+            if self.fuel_limited:
+                good &= np.cumsum(spent[lo:lo + n]) <= fuel[j] + 1e-12
+            k = int(good.sum())
+            if k == 0:
+                why = names[lo].lower() if plan.reason[lo] else "a rock fall closes the passage"
+                if plan.reason[lo] == 0 and not ok_leg[lo]:
+                    why = "a rock fall closes the passage"
+                elif ok_leg[lo]:
+                    why = "not_enough_propellant"
+                self.log.add(t, idx[j], "travel" if travel[j] else "hop", "refused",
+                             reason=why, target=target[j])
+            else:
+                flown.append((j, k))
+        if not flown:
             return
-        sel = np.flatnonzero(ok)
-        rows = idx[sel]
-        out = execute_hops(_subset_plan(plan, sel), self.rng["hops"], self.g,
-                           fuel_kg=self._usable_fuel(rows), robot=self.robot,
+        rows = np.concatenate([first[j] + np.arange(k) for j, k in flown])
+        out = execute_hops(_subset_plan(plan, rows), self.rng["hops"], self.g,
+                           fuel_kg=fuel[owner[rows]], robot=self.robot,
                            mid_course=self.options.mid_course, config=self.hop_config)
-        landing = out.landing.copy()
-        # A landing off the floor (or not resting on it) settles at the planned target: the
+        last = np.cumsum([k for _, k in flown]) - 1
+        landing = out.landing[last].copy()
+        planned = ends[rows[last]]
+        # A landing off the floor (or not resting on it) settles at the planned point: the
         # mid-course correction and the braking burn absorb the residual miss.
         fz = self.cave.floor_z(landing[:, :2])
-        bad = ~np.isfinite(fz) | (out.miss_m > 0.5 * self.cave.spec.width_m)
-        landing[bad] = target[sel][bad]
+        bad = ~np.isfinite(fz) | (out.miss_m[last] > 0.5 * self.cave.spec.width_m)
+        landing[bad] = planned[bad]
         landing[~bad, 2] = fz[~bad] + self.robot.radius_m
-        for j, i in enumerate(rows):
-            self.fuel_kg[i] -= out.propellant_kg[j]
-            self.pending_pos[i] = landing[j]
-            self._begin(i, Act.HOP, float(out.t_flight_s[j]),
-                        propellant_kg=float(out.propellant_kg[j]), target=target[sel][j],
-                        hard=bool(out.hard_landing[j]))
+        start = 0
+        for m, (j, k) in enumerate(flown):
+            sl = slice(start, start + k)
+            start += k
+            i = idx[j]
+            prop = float(out.propellant_kg[sl].sum())
+            self.fuel_kg[i] -= prop
+            self.pending_pos[i] = landing[m]
+            kind = Act.TRAVEL if travel[j] else Act.HOP
+            extra = {"legs": k, "of_legs": int(n_legs[j])} if travel[j] else {}
+            self._begin(i, kind, float(out.t_flight_s[sl].sum()), propellant_kg=prop,
+                        target=target[j], hard=bool(out.hard_landing[sl][-1]), **extra)
 
     def _usable_fuel(self, idx: np.ndarray) -> np.ndarray:
         """Propellant the physics may spend: what is on board, or (no limit) a full load."""
@@ -334,7 +377,7 @@ class World:
         self.busy_until[i] = self.t + duration_s
         if kind != Act.IDLE:
             self.log.add(self.t, i, ACT_NAMES[kind], "started", duration_s=duration_s, **detail)
-        if kind == Act.HOP:
+        if kind in (Act.HOP, Act.TRAVEL):
             self._hard = getattr(self, "_hard", {})
             self._hard[i] = detail.get("hard", False)
 
@@ -345,7 +388,7 @@ class World:
         if ending.size == 0:
             return
         kinds = self.action[ending]
-        moved = np.isin(kinds, [Act.HOP, Act.DESCEND, Act.ASCEND])
+        moved = np.isin(kinds, [Act.HOP, Act.TRAVEL, Act.DESCEND, Act.ASCEND])
         if moved.any():
             rows = ending[moved]
             self.pos[rows] = self.pending_pos[rows]
@@ -359,9 +402,9 @@ class World:
         if pano.size:
             self._capture(pano)
         for i, k in zip(ending, kinds, strict=True):
-            if k == Act.HOP and self._hard.pop(int(i), False):
+            if k in (Act.HOP, Act.TRAVEL) and self._hard.pop(int(i), False):
                 self.hard_landings += 1
-                self.log.add(t, i, "hop", "hard_landing")
+                self.log.add(t, i, ACT_NAMES[int(k)], "hard_landing")
                 if self.rng["faults"].random() < self.faults.hard_landing_failure_prob:
                     self._fail(int(i), t, "hard landing")
                     continue
@@ -516,7 +559,8 @@ class World:
             "bytes_dropped": int(sum(ledger["dropped"].values())),
             "panoramas": len(panoramas),
             "last_image_s": max((e.t_s for e in panoramas), default=0.0),
-            "hops": len(self.log.select(action="hop", outcome="done")),
+            "hops": len(self.log.select(action="hop", outcome="started"))
+            + sum(e.detail["legs"] for e in self.log.select(action="travel", outcome="started")),
             "hard_landings": self.hard_landings,
         }
 

@@ -1,0 +1,60 @@
+"""Routes along the passages: how a robot gets from where it is to a place, hop by hop.
+
+Robots follow passage centrelines in hops no longer than a cap (30 m, the paper's relay
+spacing), through the junction when the goal is on another passage (branches leave the main
+passage, number 0).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from caveswarm.cave import Cave
+
+# Stations closer than this count as the same place (m).
+ARRIVED_M = 0.3
+
+
+def next_waypoint(cave: Cave, passage: int, station: float, goal_passage: int,
+                  goal_station: float, max_hop_m: float) -> tuple[int, float]:
+    """(passage, station) of the next hop toward a goal."""
+    if passage == goal_passage:
+        delta = float(np.clip(goal_station - station, -max_hop_m, max_hop_m))
+        return passage, station + delta
+    if passage != 0:  # leave the branch through its junction
+        if station > ARRIVED_M:
+            return passage, max(station - max_hop_m, 0.0)
+        return 0, float(cave.passages[passage].junction_station_m)
+    junction = float(cave.passages[goal_passage].junction_station_m)
+    if abs(station - junction) > ARRIVED_M:
+        return 0, station + float(np.clip(junction - station, -max_hop_m, max_hop_m))
+    return goal_passage, min(max_hop_m, goal_station)
+
+
+def resting_point(cave: Cave, passage: int, station: float, offset_m: float,
+                  radius_m: float) -> np.ndarray:
+    """Centre of a robot resting on the floor at a station and lateral offset of a passage."""
+    p = cave.passages[passage]
+    s = float(np.clip(station, p.station_m[0], p.station_m[-1]))
+    point = cave.floor_point(s, passage, offset_m)[0]
+    point[2] += radius_m
+    return point
+
+
+def route(cave: Cave, start: np.ndarray, goal: np.ndarray, max_hop_m: float,
+          radius_m: float, max_legs: int = 10_000) -> np.ndarray:
+    """Resting points (L, 3) of a route from `start` to `goal`: centreline waypoints at most
+    `max_hop_m` apart, ending exactly at `goal`. Empty when start is already at the goal."""
+    (s0, sg), _, (p0, pg) = cave.locate(np.stack([start, goal]))
+    p, s = int(p0), float(s0)
+    pg, sg = int(pg), float(sg)
+    points = []
+    for _ in range(max_legs):
+        here = points[-1] if points else start
+        if pg == p and np.linalg.norm(here[:2] - goal[:2]) <= max_hop_m:
+            break
+        p, s = next_waypoint(cave, p, s, pg, sg, max_hop_m)
+        points.append(resting_point(cave, p, s, 0.0, radius_m))
+    if np.linalg.norm((points[-1] if points else start) - goal) > 1e-9:
+        points.append(np.asarray(goal, np.float64))
+    return np.array(points).reshape(-1, 3)
