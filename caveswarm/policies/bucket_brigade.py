@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from caveswarm.errors import ConfigError
-from caveswarm.policies.moves import PaperStops, StopPlanner
+from caveswarm.policies.moves import PaperStops, StopPlanner, sweep_key
 from caveswarm.radio.relays import plan_relays
 from caveswarm.sim.actions import Act, Actions
 from caveswarm.sim.routes import next_waypoint, resting_point
@@ -59,23 +59,55 @@ class BucketBrigade:
         self.slot_point = np.array([resting_point(cave, int(p), float(s), 0.0, r)
                                     for p, s in zip(self.slot_passage, self.slot_station,
                                                     strict=True)]).reshape(-1, 3)
-        self.explorer = world.n - 1
-        self.planner = StopPlanner(world) if self.stops_mode == "coverage" else PaperStops(world)
-        self.stop: tuple[int, np.ndarray] | None = None
+        # Robots beyond the chain's slots are mappers (at least one: the explorer); each maps
+        # its own stretch of the sweep, a share of equal target area.
+        n_map = max(1, world.n - len(self.slot_station))
+        self.mappers = list(range(world.n - n_map, world.n))
+        self.plans = self._plans(world, n_map)
+        self.assign = {m: k for k, m in enumerate(self.mappers)}
+        self.queue: list[int] = []
+        self.stop: dict[int, tuple[int, np.ndarray] | None] = dict.fromkeys(self.mappers)
         self.hop_cap = np.full(world.n, self.max_hop_m)
         self.last_order = np.full(world.n, Act.NONE, np.int64)
         self.last_pos = world.pos.copy()
         self.finished = False
 
+    def _plans(self, world: World, n: int) -> list:
+        if self.stops_mode == "paper":
+            stops = PaperStops(world)
+            chunks = np.array_split(np.arange(len(stops.stops)), n)
+            return [PaperStops(world, [stops.stops[k] for k in c]) for c in chunks]
+        if n == 1:
+            return [StopPlanner(world)]
+        key = sweep_key(world)
+        edges = np.quantile(key[world.target_mask], np.linspace(0.0, 1.0, n + 1))
+        edges[-1] += 1.0
+        return [StopPlanner(world, (key >= edges[k]) & (key < edges[k + 1])) for k in range(n)]
+
+    @property
+    def explorer(self) -> int:
+        """The first mapper (the only one in the paper's team)."""
+        return self.mappers[0]
+
     # -- roles -----------------------------------------------------------------------------
     def _roles(self, world: World) -> dict[int, int]:
-        """Slot of every alive relay: contiguous from the base, in robot order."""
+        """Slot of every alive relay: contiguous from the base, in robot order. A failed
+        mapper's stretch goes back to the queue; with no mapper left, the outermost relay
+        becomes one."""
         alive = world.status != FAILED
-        if not alive[self.explorer]:
-            candidates = np.flatnonzero(alive)
-            if candidates.size:
-                self.explorer = int(candidates[-1])
-        relays = [int(i) for i in np.flatnonzero(alive) if i != self.explorer]
+        for m in [m for m in self.mappers if not alive[m]]:
+            self.mappers.remove(m)
+            k = self.assign.pop(m, None)
+            if k is not None:
+                self.queue.append(k)
+        relays = [int(i) for i in np.flatnonzero(alive) if i not in self.mappers]
+        if not self.mappers and relays and (self.queue or self.assign):
+            promoted = relays.pop()
+            self.mappers.append(promoted)
+            self.stop[promoted] = None
+        for m in self.mappers:
+            if m not in self.assign and self.queue:
+                self.assign[m] = self.queue.pop(0)
         return {i: k for k, i in enumerate(relays[: len(self.slot_station)])}
 
     # -- decisions -------------------------------------------------------------------------
@@ -117,46 +149,53 @@ class BucketBrigade:
             else:
                 actions.set(i, Act.HOP, target)
                 busy_relays += 1
-        e = self.explorer
-        if free[e] and world.status[e] == ACTIVE:
-            self._explore(world, actions, e, stuck=refused[e] and self.hop_cap[e] <= 1.0,
-                          relays_moving=busy_relays > 0)
-        elif world.status[e] == FAILED:
-            self.finished = True
-        self.finished = self.finished or (self.stop is None and self._explored
-                                          and busy_relays == 0)
+        mapping = False
+        for m in self.mappers:
+            if m not in self.assign:
+                continue
+            mapping = True
+            if free[m] and world.status[m] == ACTIVE:
+                self._explore(world, actions, m, stuck=refused[m] and self.hop_cap[m] <= 1.0,
+                              relays_moving=busy_relays > 0)
+        idle_mappers = all(free[m] or world.status[m] == FAILED for m in self.mappers)
+        self.finished = not mapping and not self.queue and busy_relays == 0 and idle_mappers
         self.last_order = np.where(free, actions.kind, self.last_order)
         self.last_pos = world.pos.copy()
         return actions
 
-    _explored = False
-
     def _explore(self, world: World, actions: Actions, e: int, stuck: bool,
                  relays_moving: bool) -> None:
+        plan = self.plans[self.assign[e]]
         if self.last_order[e] == Act.PANORAMA or stuck:
             # Done there, or no way to get there (blocked, out of propellant): move on.
-            self.planner.mark_done(world.pos[e])
-            self.stop = None
+            plan.mark_done(world.pos[e])
+            self.stop[e] = None
             self.hop_cap[e] = self.max_hop_m
-        if self.stop is None:
-            self.stop = self.planner.next_stop()
-            if self.stop is None:
-                self._explored = True
+        if self.stop.get(e) is None:
+            self.stop[e] = plan.next_stop()
+            if self.stop[e] is None:  # this stretch is done: take an orphaned one, if any
+                del self.assign[e]
+                if self.queue:
+                    self.assign[e] = self.queue.pop(0)
                 actions.set(e, Act.IDLE)
                 return
-        passage, point = self.stop
+        passage, point = self.stop[e]
         if np.linalg.norm(world.pos[e] - point) < 0.3:  # a stop need not be exact
             actions.set(e, Act.PANORAMA)
             return
         station = float(world.cave.locate(point[None])[0][0])
+        if np.linalg.norm(world.pos[e] - point) > self.hop_cap[e] and \
+                self._stays_connected(world, e, point):
+            actions.set(e, Act.TRAVEL, point)  # far but in reach of the chain: go in one go
+            return
         target = self._toward(world, e, passage, station, point)
         if target is not None and self._stays_connected(world, e, target):
             actions.set(e, Act.HOP, target)
         elif relays_moving:
             actions.set(e, Act.HOLD, duration_s=WAIT_S)  # the next relay is on its way
         else:  # no relay will come: this stop is out of radio reach
-            self.planner.mark_done(point)
-            self.stop = None
+            plan.mark_done(point)
+            self.stop[e] = None
             actions.set(e, Act.IDLE)
 
     def _toward(self, world: World, i: int, passage: int, station: float,

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from caveswarm.policies.moves import StopPlanner
+from caveswarm.policies.moves import StopPlanner, sweep_key
 from caveswarm.sim.actions import Act, Actions
 from caveswarm.sim.routes import next_waypoint, resting_point
 from caveswarm.sim.world import ACTIVE, FAILED, STOWED, World
@@ -27,11 +27,8 @@ class FrontierTeam:
         self.finished = False
 
     def reset(self, world: World) -> None:
-        station, _, passage = world.cave.locate(world.coverage.centroids)
         # One region per robot over the main-passage order of the faces (branches by junction).
-        junction = np.array([0.0 if p.parent is None else p.junction_station_m
-                             for p in world.cave.passages])
-        key = np.where(passage == 0, station, junction[passage])
+        key = sweep_key(world)
         target_keys = np.sort(key[world.target_mask])
         edges = np.quantile(target_keys, np.linspace(0.0, 1.0, world.n + 1)) if \
             target_keys.size else np.zeros(world.n + 1)

@@ -9,6 +9,15 @@ from caveswarm.sim.reach import faces_seen_from, rig_sees
 from caveswarm.sim.routes import resting_point
 
 
+def sweep_key(world) -> np.ndarray:
+    """Per face, the main-passage station at which a team moving out from the skylight meets
+    it: its own station on the main passage, its branch's junction station on a branch."""
+    station, _, passage = world.cave.locate(world.coverage.centroids)
+    junction = np.array([0.0 if p.parent is None else p.junction_station_m
+                         for p in world.cave.passages])
+    return np.where(passage == 0, station, junction[passage])
+
+
 class StopPlanner:
     """Chooses panorama stops so that every target face gets imaged from some stop.
 
@@ -89,7 +98,11 @@ class PaperStops:
     d / (2R) stops). It maps only part of the wall where the camera range does not span the
     section; the mission's coverage tells how much."""
 
-    def __init__(self, world):
+    def __init__(self, world, stops: list | None = None):
+        self._next = 0
+        if stops is not None:
+            self.stops = stops
+            return
         cave, r = world.cave, world.robot.radius_m
         spacing = 2.0 * float(world.coverage._range_m())
         stops = []
@@ -102,7 +115,6 @@ class PaperStops:
         stops.sort()
         self.stops = [(k, resting_point(cave, k, s, 0.0, r)) for _, k, s in stops]
         self.stops = [(k, pt) for k, pt in self.stops if np.isfinite(pt[2])]
-        self._next = 0
 
     def mark_done(self, position: np.ndarray) -> None:
         """Nothing to learn: the plan is fixed."""
