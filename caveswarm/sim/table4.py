@@ -43,7 +43,7 @@ def run_cell(args: tuple[float, float, int, str]) -> dict[str, object]:
     length_m, res, seed, stops = args
     m = run_mission(cell_scenario(length_m, res, seed, stops), explorer_metrics=True)
     m["length_m"], m["res_mm2_per_px"] = float(length_m), float(res)
-    m["map_time_min"] = m["last_delivery_s"] / 60.0
+    m["map_time_min"] = m["map_time_s"] / 60.0
     return m
 
 

@@ -554,6 +554,8 @@ class World:
             "robots_short_of_fuel": int((self.fuel_kg < 0).sum()),
             "max_fuel_used_kg": float((self.robot.propellant_kg - self.fuel_kg).max()),
             "last_delivery_s": self.last_delivery_s,
+            # When the mapping was done: the goal reached, or else the last image home.
+            "map_time_s": self.t if self.outcome == "complete" else self.last_delivery_s,
             "bytes_generated": int(ledger["generated"]),
             "bytes_delivered": int(ledger["delivered"]),
             "bytes_dropped": int(sum(ledger["dropped"].values())),
