@@ -124,15 +124,13 @@ def table4_cmd(
     runs = None
     if workers is not None and workers < 1:
         raise ConfigError("--workers", workers, "must be >= 1")
+    chosen: list = list(names)
     if simulate or "simulated" in names:
-        from caveswarm.mapping.feasibility import register_model
         from caveswarm.sim.table4 import simulate_cells, simulated_model
 
         runs = simulate_cells(d_list, r_list, seed=seed, workers=workers)
-        register_model(simulated_model(runs))
-        if "simulated" not in names:
-            names.append("simulated")
-    tab = table4(d_list, r_list, models=names)
+        chosen = [n for n in chosen if n != "simulated"] + [simulated_model(runs)]
+    tab = table4(d_list, r_list, models=chosen)
     if plot_path is not None:
         # Imported here: matplotlib costs a second to import and most runs draw nothing.
         from caveswarm.viz.mapping_figures import plot_table4

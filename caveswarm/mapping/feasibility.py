@@ -316,13 +316,14 @@ def _paper_lookup(values: FloatArray, paper: FloatArray) -> NDArray[np.int64]:
 def table4(
     lengths_m: ArrayLike = PAPER_LENGTHS_M,
     res_mm2_per_px: ArrayLike = PAPER_RES_MM2_PER_PX,
-    models: Sequence[str] = DEFAULT_MODELS,
+    models: Sequence[str | MapTimeModel] = DEFAULT_MODELS,
     setup: MissionSetup = PAPER_SETUP,
 ) -> Table4:
-    """Compute Table 4 on the grid lengths x resolutions with the named models."""
+    """Compute Table 4 on the grid lengths x resolutions with the models, by name or given
+    (a `MapTimeModel` object is used as is, without entering the registry)."""
     d = np.atleast_1d(_check_positive("lengths_m", lengths_m))
     r = np.atleast_1d(_check_positive("resolutions", res_mm2_per_px))
-    chosen = get_models(models)
+    chosen = [m if isinstance(m, MapTimeModel) else get_models([m])[0] for m in models]
     times = {m.name: m.map_time_min(d[None, :], r[:, None], setup) for m in chosen}
     li = _paper_lookup(d, PAPER_LENGTHS_M)
     ri = _paper_lookup(r, PAPER_RES_MM2_PER_PX)
