@@ -63,6 +63,23 @@ def parse_models(values: tuple[str, ...]) -> list[str]:
     return names
 
 
+def parse_sets(sets: tuple[str, ...]) -> dict[str, object]:
+    """`FIELD=VALUE` pairs with TOML values (bare words are strings): dotted overrides."""
+    import tomllib
+
+    out: dict[str, object] = {}
+    for item in sets:
+        field, sep, text = item.partition("=")
+        if not sep or not field.strip():
+            raise ConfigError("--set", item, "must be FIELD=VALUE, e.g. cave.sinuosity=1.2")
+        try:
+            value = tomllib.loads(f"v = {text}")["v"]
+        except tomllib.TOMLDecodeError:
+            value = text
+        out[field.strip()] = value
+    return out
+
+
 def _default(values: object) -> str:
     return ",".join(f"{v:g}" for v in values)  # type: ignore[attr-defined]
 
@@ -107,9 +124,15 @@ def _default(values: object) -> str:
 @click.option("--workers", type=int, default=None,
               help="processes for --simulate [default: all cores]")
 @click.option("--seed", type=int, default=0, show_default=True, help="seed of the simulated cells")
+@click.option("--stops", default="paper", show_default=True,
+              help="imaging plan of the simulated cells: paper (every 2R) or coverage (full map)")
+@click.option("--set", "sets", multiple=True, metavar="FIELD=VALUE",
+              help="override a scenario field of the simulated cells (repeatable), e.g. "
+              "cave.preset=mars_pavonis, cave.sinuosity=1.2, team.n_robots=40, "
+              "'faults.losses=[{robot=3, t_s=600}]'")
 def table4_cmd(
     lengths: str, resolutions: str, fmt: str, models: tuple[str, ...], plot_path: str | None,
-    simulate: bool, workers: int | None, seed: int,
+    simulate: bool, workers: int | None, seed: int, stops: str, sets: tuple[str, ...],
 ) -> None:
     """Table 4 of the paper: robots and map time per cave length and image resolution.
 
@@ -128,7 +151,8 @@ def table4_cmd(
     if simulate or "simulated" in names:
         from caveswarm.sim.table4 import simulate_cells, simulated_model
 
-        runs = simulate_cells(d_list, r_list, seed=seed, workers=workers)
+        runs = simulate_cells(d_list, r_list, seed=seed, workers=workers, stops=stops,
+                              overrides=parse_sets(sets))
         chosen = [n for n in chosen if n != "simulated"] + [simulated_model(runs)]
     tab = table4(d_list, r_list, models=chosen)
     if plot_path is not None:

@@ -66,6 +66,7 @@ class BucketBrigade:
         self.plans = self._plans(world, n_map)
         self.assign = {m: k for k, m in enumerate(self.mappers)}
         self.queue: list[int] = []
+        self.gave_up: set[tuple[int, int]] = set()
         self.stop: dict[int, tuple[int, np.ndarray] | None] = dict.fromkeys(self.mappers)
         self.hop_cap = np.full(world.n, self.max_hop_m)
         self.last_order = np.full(world.n, Act.NONE, np.int64)
@@ -131,8 +132,8 @@ class BucketBrigade:
             arrived[relay] = np.linalg.norm(world.pos[relay] - self.slot_point[slot],
                                             axis=1) < ARRIVE_M
         for i, k in slots.items():
-            if arrived[i] and free[i]:
-                continue  # in place: relaying needs no order
+            if (arrived[i] or (i, k) in self.gave_up) and free[i]:
+                continue  # in place (relaying needs no order), or cannot get there
             if not free[i] or world.status[i] != ACTIVE:
                 busy_relays += world.status[i] != FAILED and not free[i]
                 continue
@@ -145,7 +146,9 @@ class BucketBrigade:
             target = self._toward(world, i, int(self.slot_passage[k]), float(self.slot_station[k]),
                                   point)
             if target is None or (refused[i] and self.hop_cap[i] <= 1.0):
-                actions.set(i, Act.IDLE)  # in place, or cannot get any closer
+                if target is not None:
+                    self.gave_up.add((i, k))  # even 1 m hops are refused: relay from here
+                actions.set(i, Act.IDLE)
             else:
                 actions.set(i, Act.HOP, target)
                 busy_relays += 1

@@ -22,7 +22,8 @@ def make_policy(name: str, params: dict | None = None):
 
 def run_world(world: World, policy, progress=None, max_steps: int = 10_000_000) -> World:
     """Drive `world` with `policy` until the mission completes, times out, or the policy has
-    nothing left to do and no data is still on its way (outcome "incomplete")."""
+    nothing left to do and no data can still reach Base 0 (outcome "plan_done"; data stranded
+    at robots out of radio reach stays counted as buffered)."""
     policy.reset(world)
     steps = 0
     while not world.done and steps < max_steps:
@@ -30,7 +31,7 @@ def run_world(world: World, policy, progress=None, max_steps: int = 10_000_000) 
         steps += 1
         if progress is not None:
             progress(world)
-        idle = world.free.all() and world.transport.buffered_bytes == 0
+        idle = world.free.all() and world.deliverable_bytes() == 0
         if policy.finished and idle and not world.done:
             world.done, world.outcome = True, "plan_done"
             world.log.add(world.t, -1, "mission", "plan_done",

@@ -29,32 +29,38 @@ CELL_BASE = {
 
 
 def cell_scenario(length_m: float, res_mm2_per_px: float, seed: int = 0,
-                  stops: str = "paper") -> Scenario:
-    s = Scenario.from_dict(CELL_BASE).with_overrides({
-        "cave.length_m": float(length_m), "mission.resolution_mm2_per_px": float(res_mm2_per_px),
-        "seed": int(seed), "mission.policy_params": {"stops": stops}})
-    return s
+                  stops: str = "paper", overrides: dict | None = None) -> Scenario:
+    """The scenario of one cell; `overrides` (dotted scenario fields) change the cave, the
+    team or the faults for the same table beyond the paper (another preset, losses, ...)."""
+    return Scenario.from_dict(CELL_BASE).with_overrides({
+        **(overrides or {}), "cave.length_m": float(length_m),
+        "mission.resolution_mm2_per_px": float(res_mm2_per_px), "seed": int(seed),
+        "mission.policy_params": {"stops": stops}})
 
 
-def run_cell(args: tuple[float, float, int, str]) -> dict[str, object]:
+def run_cell(args: tuple) -> dict[str, object]:
     """One cell's mission (a top-level function, so worker processes can run it)."""
     from caveswarm.sim.run import run_mission
 
-    length_m, res, seed, stops = args
-    m = run_mission(cell_scenario(length_m, res, seed, stops), explorer_metrics=True)
+    length_m, res, seed, stops, *rest = args
+    overrides = rest[0] if rest else None
+    m = run_mission(cell_scenario(length_m, res, seed, stops, overrides), explorer_metrics=True)
     m["length_m"], m["res_mm2_per_px"] = float(length_m), float(res)
     m["map_time_min"] = m["map_time_s"] / 60.0
     return m
 
 
 def simulate_cells(lengths_m, resolutions, seed: int = 0, stops: str = "paper",
-                   workers: int | None = None, progress: bool = True
+                   workers: int | None = None, progress: bool = True,
+                   overrides: dict | None = None
                    ) -> dict[tuple[float, float], dict[str, object]]:
     """Run every (length, resolution) cell in worker processes, with a progress bar.
 
     The results do not depend on the number of workers: each cell is its own seeded mission.
     """
-    cells = [(float(d), float(r), seed, stops) for d in lengths_m for r in resolutions]
+    cell_scenario(lengths_m[0], resolutions[0], seed, stops, overrides)  # bad input fails here
+    cells = [(float(d), float(r), seed, stops, overrides) for d in lengths_m
+             for r in resolutions]
     # Longest first: the pool's tail is then short cells, not one long one.
     cells.sort(key=lambda c: -c[0] / np.sqrt(c[1]))
     workers = workers or os.cpu_count() or 1
@@ -109,7 +115,8 @@ def render_breakdown(results: dict[tuple[float, float], dict[str, object]]) -> s
     rows = [head, "|" + "---:|" * 11]
     for (d, r), m in sorted(results.items()):
         imaging = 60.0 * m["panoramas"] / 60.0
-        tail = (m["last_delivery_s"] - m["last_image_s"]) / 60.0
+        # Negative when the last images were stranded out of radio reach: no tail then.
+        tail = max(m["last_delivery_s"] - m["last_image_s"], 0.0) / 60.0
         hops = m["explorer_hop_s"] / 60.0
         waiting = m["map_time_min"] - imaging - hops - tail
         rows.append(f"| {d:g} | {r:g} | {m['robots']} | {m['map_time_min']:.1f} | "

@@ -177,6 +177,14 @@ class World:
             self._links_dirty = False
         return self._links, self._routes
 
+    def deliverable_bytes(self) -> int:
+        """Bytes buffered at nodes that have a radio route to Base 0 (the rest are stranded
+        until a robot moves)."""
+        if self.transport.buffered_bytes == 0:
+            return 0
+        _, routes = self.links()
+        return int(self.transport.buffered()[routes.reachable].sum())
+
     def heading(self, robots: np.ndarray) -> np.ndarray:
         """Yaw (rad) of robots: along the passage where they stand (panoramas use it)."""
         t = self.tangent(robots)
@@ -559,6 +567,7 @@ class World:
             "bytes_generated": int(ledger["generated"]),
             "bytes_delivered": int(ledger["delivered"]),
             "bytes_dropped": int(sum(ledger["dropped"].values())),
+            "bytes_buffered": int(ledger["buffered"]),
             "panoramas": len(panoramas),
             "last_image_s": max((e.t_s for e in panoramas), default=0.0),
             "hops": len(self.log.select(action="hop", outcome="started"))
