@@ -217,13 +217,18 @@ class Cave:
         """Height of the ceiling (the lid, in the shaft) over plan points; NaN off the cave."""
         return self._vertical(xy, 1.0)
 
-    def clearance(self, points: np.ndarray) -> np.ndarray:
+    def clearance(self, points: np.ndarray, upto: float | np.ndarray | None = None
+                  ) -> np.ndarray:
         """Signed distance (m) to the nearest cave surface: positive inside the free space.
 
         Exact: point-to-triangle distances over every face that can hold the closest point
-        (see `_surface`), not an approximation from nearby vertices.
+        (see `_surface`), not an approximation from nearby vertices. With `upto` (m, scalar or
+        per point) distances beyond it come back as `upto`: enough to test a clearance, and
+        much faster far from the walls.
         """
         pts = np.asarray(points, np.float64).reshape(-1, 3)
+        cap = None if upto is None else np.broadcast_to(np.asarray(upto, np.float64),
+                                                        (len(pts),))
         s = self._surface
         tri = self.mesh.triangles
         out = np.empty(len(pts))
@@ -231,6 +236,8 @@ class Cave:
             p = pts[lo : lo + 4096]
             _, v = s["vertices"].query(p)
             d0 = self._incident_distance(p, v)
+            if cap is not None:
+                d0 = np.minimum(d0, cap[lo : lo + 4096])
             lists = s["centroids"].query_ball_point(p, d0 + s["r_small"] + 1e-9)
             counts = np.fromiter((len(x) for x in lists), np.int64, len(lists))
             owner = np.repeat(np.arange(len(p)), counts)

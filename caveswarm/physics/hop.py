@@ -59,7 +59,7 @@ class CaveLike(Protocol):
 
     def floor_z(self, xy: np.ndarray) -> np.ndarray: ...
     def ceiling_z(self, xy: np.ndarray) -> np.ndarray: ...
-    def clearance(self, points: np.ndarray) -> np.ndarray: ...
+    def clearance(self, points: np.ndarray, upto: np.ndarray | None = None) -> np.ndarray: ...
     def occluded(self, a: np.ndarray, b: np.ndarray) -> np.ndarray: ...
 
 
@@ -451,7 +451,9 @@ def _check_arcs(cave: CaveLike, start, target, u, vx, vz, t, g, r, cfg, check_en
     idx = np.round(np.linspace(0, n - 1, m + 2)[1:-1]).astype(int)
     if idx.size:
         sp = pts[:, idx]
-        clear = np.asarray(cave.clearance(sp.reshape(-1, 3)), dtype=float).reshape(K, -1)
+        # Only whether the clearance reaches `need` matters: cap the search just beyond it.
+        cap = need[:, idx].reshape(-1) + 0.05
+        clear = np.asarray(cave.clearance(sp.reshape(-1, 3), upto=cap), dtype=float).reshape(K, -1)
         slack = clear - need[:, idx]
         fail_pt = ~(slack >= -1e-6)  # NaN counts as failure; 1 um for rounding
     else:
