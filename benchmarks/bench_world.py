@@ -18,8 +18,8 @@ import sys
 import time
 
 import numpy as np
-
 from _util import report
+
 from caveswarm.config import Scenario
 from caveswarm.policies import RandomTeam
 from caveswarm.sim.table4 import run_cell

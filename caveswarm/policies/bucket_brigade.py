@@ -28,6 +28,10 @@ WAIT_S = 10.0
 # chain shrunk by this much per link (m), with relays re-hopping until they stand within half of
 # it of their slot, keeps every link inside the range.
 SHRINK_PER_LINK_M = 0.1
+# A robot that has moved this often toward one goal without reaching it gives that goal up.
+MAX_MOVES_PER_GOAL = 8
+# Below this much propellant a mapper stops mapping (a few short hops' worth) and relays.
+MIN_MAPPING_FUEL_KG = 0.02
 ARRIVE_M = 0.5 * SHRINK_PER_LINK_M
 
 
@@ -63,10 +67,13 @@ class BucketBrigade:
         # its own stretch of the sweep, a share of equal target area.
         n_map = max(1, world.n - len(self.slot_station))
         self.mappers = list(range(world.n - n_map, world.n))
+        self.first_mapper = self.mappers[0]
         self.plans = self._plans(world, n_map)
         self.assign = {m: k for k, m in enumerate(self.mappers)}
         self.queue: list[int] = []
         self.gave_up: set[tuple[int, int]] = set()
+        self.retired: set[int] = set()
+        self.moves = np.zeros(world.n, np.int64)  # hops and travels toward the current goal
         self.stop: dict[int, tuple[int, np.ndarray] | None] = dict.fromkeys(self.mappers)
         self.hop_cap = np.full(world.n, self.max_hop_m)
         self.last_order = np.full(world.n, Act.NONE, np.int64)
@@ -87,8 +94,8 @@ class BucketBrigade:
 
     @property
     def explorer(self) -> int:
-        """The first mapper (the only one in the paper's team)."""
-        return self.mappers[0]
+        """The first mapper (the only one in the paper's team), or the first one there was."""
+        return self.mappers[0] if self.mappers else self.first_mapper
 
     # -- roles -----------------------------------------------------------------------------
     def _roles(self, world: World) -> dict[int, int]:
@@ -96,16 +103,24 @@ class BucketBrigade:
         mapper's stretch goes back to the queue; with no mapper left, the outermost relay
         becomes one."""
         alive = world.status != FAILED
-        for m in [m for m in self.mappers if not alive[m]]:
+        # A mapper out of propellant can still relay: it hands its stretch back.
+        spent = world.fuel_limited & ((world.fuel_kg < MIN_MAPPING_FUEL_KG) | np.array(
+            [r == "not_enough_propellant" for r in world.last_refusal]))
+        for m in [m for m in self.mappers if not alive[m] or spent[m]]:
             self.mappers.remove(m)
+            self.retired.add(m)
             k = self.assign.pop(m, None)
             if k is not None:
                 self.queue.append(k)
         relays = [int(i) for i in np.flatnonzero(alive) if i not in self.mappers]
-        if not self.mappers and relays and (self.queue or self.assign):
-            promoted = relays.pop()
+        fresh = [i for i in relays if not spent[i] and i not in self.retired]
+        if not self.mappers and fresh and self.queue:
+            promoted = fresh[-1]  # the outermost relay with propellant left
+            relays.remove(promoted)
             self.mappers.append(promoted)
             self.stop[promoted] = None
+        elif not self.mappers and not fresh:
+            self.queue.clear()  # nobody left who can map the rest
         for m in self.mappers:
             if m not in self.assign and self.queue:
                 self.assign[m] = self.queue.pop(0)
@@ -131,7 +146,12 @@ class BucketBrigade:
         if relay.size:
             arrived[relay] = np.linalg.norm(world.pos[relay] - self.slot_point[slot],
                                             axis=1) < ARRIVE_M
+        self.moves[arrived] = 0
         for i, k in slots.items():
+            if free[i] and not arrived[i] and self.moves[i] > MAX_MOVES_PER_GOAL:
+                self.gave_up.add((i, k))  # flying about without getting there
+            if world.last_refusal[i] == "not_enough_propellant":
+                self.gave_up.add((i, k))  # relays from where its propellant ran out
             if (arrived[i] or (i, k) in self.gave_up) and free[i]:
                 continue  # in place (relaying needs no order), or cannot get there
             if not free[i] or world.status[i] != ACTIVE:
@@ -163,17 +183,20 @@ class BucketBrigade:
         idle_mappers = all(free[m] or world.status[m] == FAILED for m in self.mappers)
         self.finished = not mapping and not self.queue and busy_relays == 0 and idle_mappers
         self.last_order = np.where(free, actions.kind, self.last_order)
+        self.moves += free & np.isin(actions.kind, [Act.HOP, Act.TRAVEL])
         self.last_pos = world.pos.copy()
         return actions
 
     def _explore(self, world: World, actions: Actions, e: int, stuck: bool,
                  relays_moving: bool) -> None:
         plan = self.plans[self.assign[e]]
+        stuck = stuck or self.moves[e] > MAX_MOVES_PER_GOAL
         if self.last_order[e] == Act.PANORAMA or stuck:
             # Done there, or no way to get there (blocked, out of propellant): move on.
             plan.mark_done(world.pos[e])
             self.stop[e] = None
             self.hop_cap[e] = self.max_hop_m
+            self.moves[e] = 0
         if self.stop.get(e) is None:
             self.stop[e] = plan.next_stop()
             if self.stop[e] is None:  # this stretch is done: take an orphaned one, if any

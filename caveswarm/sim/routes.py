@@ -44,17 +44,35 @@ def resting_point(cave: Cave, passage: int, station: float, offset_m: float,
 def route(cave: Cave, start: np.ndarray, goal: np.ndarray, max_hop_m: float,
           radius_m: float, max_legs: int = 10_000) -> np.ndarray:
     """Resting points (L, 3) of a route from `start` to `goal`: centreline waypoints at most
-    `max_hop_m` apart, ending exactly at `goal`. Empty when start is already at the goal."""
+    `max_hop_m` apart, ending exactly at `goal`. Empty when start is already at the goal.
+
+    A leg whose straight line (raised off the floor, where an arc flies) is blocked by the
+    cave, as across a bend, is halved until it is clear (down to 1 m); the hop planner has the
+    last word on every leg.
+    """
     (s0, sg), _, (p0, pg) = cave.locate(np.stack([start, goal]))
     p, s = int(p0), float(s0)
     pg, sg = int(pg), float(sg)
-    points = []
+    lift = np.array([0.0, 0.0, min(1.0, 0.3 * cave.spec.height_m)])
+    points: list[np.ndarray] = []
+    here = np.asarray(start, np.float64)
     for _ in range(max_legs):
-        here = points[-1] if points else start
-        if pg == p and np.linalg.norm(here[:2] - goal[:2]) <= max_hop_m:
+        if pg == p and np.linalg.norm(here[:2] - goal[:2]) <= max_hop_m and \
+                not cave.occluded((here + lift)[None], (goal + lift)[None])[0]:
             break
-        p, s = next_waypoint(cave, p, s, pg, sg, max_hop_m)
-        points.append(resting_point(cave, p, s, 0.0, radius_m))
-    if np.linalg.norm((points[-1] if points else start) - goal) > 1e-9:
+        cap = max_hop_m
+        while True:
+            q, t = next_waypoint(cave, p, s, pg, sg, cap)
+            wp = resting_point(cave, q, t, 0.0, radius_m)
+            if cap <= 1.0 or not cave.occluded((here + lift)[None], (wp + lift)[None])[0]:
+                break
+            cap /= 2.0
+        if (q, t) == (p, s):
+            break  # no progress possible: let the planner judge the last leg
+        p, s = q, t
+        if np.linalg.norm(wp - here) > 0.05:  # a junction switch is not a leg
+            points.append(wp)
+            here = wp
+    if np.linalg.norm(here - goal) > 1e-9:
         points.append(np.asarray(goal, np.float64))
     return np.array(points).reshape(-1, 3)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from caveswarm.config import Scenario
 from caveswarm.errors import ConfigError
-from caveswarm.sim.world import ACTIVITIES, World, WorldOptions
+from caveswarm.sim.world import ACTIVITIES, FAILED, World, WorldOptions
 
 
 def make_policy(name: str, params: dict | None = None):
@@ -31,7 +31,7 @@ def run_world(world: World, policy, progress=None, max_steps: int = 10_000_000) 
         steps += 1
         if progress is not None:
             progress(world)
-        idle = world.free.all() and world.deliverable_bytes() == 0
+        idle = (world.free | (world.status == FAILED)).all() and world.deliverable_bytes() == 0
         if policy.finished and idle and not world.done:
             world.done, world.outcome = True, "plan_done"
             world.log.add(world.t, -1, "mission", "plan_done",

@@ -116,6 +116,8 @@ class World:
         self.pending_pos = self.pos.copy()
         self.time_in_s = np.zeros((n, len(ACTIVITIES)))
         self.hard_landings = 0
+        # Why each robot's latest order was refused ("" once an order starts).
+        self.last_refusal = [""] * n
         self.last_delivery_s = 0.0
         self.fuel_limited = team.propellant_limit
         self.log = EventLog()
@@ -252,7 +254,6 @@ class World:
 
     # -- starting actions ------------------------------------------------------------------
     def _start(self, actions: Actions) -> None:
-        t = self.t
         free = self.free
         kind = np.where(free, actions.kind, Act.NONE)
         stowed = self.status == STOWED
@@ -261,7 +262,8 @@ class World:
             for i in idx:
                 dur = float(actions.duration_s[i]) if k == Act.HOLD else 0.0
                 self._begin(i, k, dur)
-        refuse = lambda i, a, why: self.log.add(t, i, ACT_NAMES[a], "refused", reason=why)  # noqa: E731
+        def refuse(i: int, a: Act, why: str) -> None:
+            self._refuse(i, ACT_NAMES[a], why)
 
         for i in np.flatnonzero(kind == Act.PANORAMA):
             if stowed[i]:
@@ -304,11 +306,9 @@ class World:
         only if its first leg cannot. Landing errors of inner legs are taken up by the next
         leg; the last leg's landing error stands.
         """
-        t = self.t
         on_surface = stowed[idx]
         for i, tr in zip(idx[on_surface], travel[on_surface], strict=True):
-            self.log.add(t, i, "travel" if tr else "hop", "refused",
-                         reason="on the surface (descend first)")
+            self._refuse(i, "travel" if tr else "hop", "on the surface (descend first)")
         keep = ~on_surface
         idx, target, travel = idx[keep], target[keep], travel[keep]
         if idx.size == 0:
@@ -341,8 +341,7 @@ class World:
                     why = "a rock fall closes the passage"
                 elif ok_leg[lo]:
                     why = "not_enough_propellant"
-                self.log.add(t, idx[j], "travel" if travel[j] else "hop", "refused",
-                             reason=why, target=target[j])
+                self._refuse(idx[j], "travel" if travel[j] else "hop", why, target=target[j])
             else:
                 flown.append((j, k))
         if not flown:
@@ -366,12 +365,19 @@ class World:
             start += k
             i = idx[j]
             prop = float(out.propellant_kg[sl].sum())
+            if self.fuel_limited:  # execution errors may ask a few grams more than planned
+                prop = min(prop, max(float(self.fuel_kg[i]), 0.0))
             self.fuel_kg[i] -= prop
             self.pending_pos[i] = landing[m]
             kind = Act.TRAVEL if travel[j] else Act.HOP
             extra = {"legs": k, "of_legs": int(n_legs[j])} if travel[j] else {}
             self._begin(i, kind, float(out.t_flight_s[sl].sum()), propellant_kg=prop,
                         target=target[j], hard=bool(out.hard_landing[sl][-1]), **extra)
+
+    def _refuse(self, i: int, action: str, why: str, **detail) -> None:
+        """An order refused: logged, and kept as the robot's last refusal for the policies."""
+        self.last_refusal[i] = why
+        self.log.add(self.t, i, action, "refused", reason=why, **detail)
 
     def _usable_fuel(self, idx: np.ndarray) -> np.ndarray:
         """Propellant the physics may spend: what is on board, or (no limit) a full load."""
@@ -380,6 +386,7 @@ class World:
         return np.full(len(idx), self.robot.propellant_kg)
 
     def _begin(self, i: int, kind: Act, duration_s: float, **detail) -> None:
+        self.last_refusal[i] = ""
         self.action[i] = kind
         self.action_start[i] = self.t
         self.busy_until[i] = self.t + duration_s

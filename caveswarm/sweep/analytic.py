@@ -22,9 +22,10 @@ from caveswarm.physics.body import gravity_mps2
 def table4_model(scenario: Scenario) -> dict[str, float | int | str]:
     """Metrics of the analytic model for a straight tube with the scenario's size and radio.
 
-    time_s, map_time_s: the paper-fit map time (s); eq9_time_s: eq. 9 as printed (s); robots: eq. 7 (or the
-    scenario's fixed team size); range_m: camera range at the resolution (m); hops: eq. 8;
-    panoramas: imaging stops 2R apart over the cave (eq. 8's second term, rounded up).
+    time_s, map_time_s: the paper-fit map time (s); eq9_time_s: eq. 9 as printed (s);
+    robots: eq. 7 (or the scenario's fixed team size); range_m: camera range at the
+    resolution (m); hops: eq. 8; panoramas: imaging stops 2R apart over the cave (eq. 8's
+    second term, rounded up).
     """
     spec = scenario.cave.spec()
     setup = MissionSetup(
