@@ -1,0 +1,105 @@
+"""Env throughput: random masked macro-actions on the 1 km paper tube, in agent-steps per second,
+beside mpe2's simple_spread with 36 agents measured in the same run (the anchor).
+
+Agents are mobile robots (`team.n_robots` = agents + 2 bases). Each measurement runs steps for
+about `--seconds` after a warm-up; the median of `--repeats` is printed. Modes: the default
+event clock with exact masks (every hop action planned), `exact_masks=False` (only the chosen
+hop planned), and a 30 s fixed tick. `--profile` prints where the time of a 36-agent run goes.
+
+    python benchmarks/bench_env.py [--seconds 3] [--repeats 3] [--profile]
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import pstats
+import statistics
+import time
+import warnings
+
+import numpy as np
+
+from benchmarks._util import report
+from caveswarm.env import parallel_env
+
+TARGET = 20_000.0  # agent-steps/s at 36 robots (issue 7)
+
+
+def _run(penv, seconds: float, rng) -> float:
+    """Agent-steps per second of random masked actions for about `seconds`."""
+    obs, infos = penv.reset(seed=int(rng.integers(1 << 30)))
+    steps = 0
+    t0 = time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        if not penv.agents:
+            obs, infos = penv.reset(seed=int(rng.integers(1 << 30)))
+        acts = {}
+        for a in penv.agents:
+            m = infos[a].get("action_mask")
+            acts[a] = int(rng.choice(np.flatnonzero(m))) if m is not None else \
+                penv.action_space(a).sample()  # fmt: skip
+        n = len(acts)
+        obs, rew, term, trunc, infos = penv.step(acts)
+        steps += n
+    return steps / (time.perf_counter() - t0)
+
+
+def caveswarm_rate(agents: int, seconds: float, repeats: int, **kw) -> float:
+    penv = parallel_env("paper_1km", team__n_robots=agents + 2, max_cycles=10**6, **kw)
+    rng = np.random.default_rng(0)
+    _run(penv, 0.5, rng)  # warm-up: caches, first hops
+    return statistics.median(_run(penv, seconds, rng) for _ in range(repeats))
+
+
+def mpe_rate(agents: int, seconds: float, repeats: int) -> float:
+    from mpe2 import simple_spread_v3
+
+    penv = simple_spread_v3.parallel_env(N=agents, max_cycles=10**6)
+    rng = np.random.default_rng(0)
+    return statistics.median(_run(penv, seconds, rng) for _ in range(repeats))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=3.0)
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--profile", action="store_true")
+    args = ap.parse_args()
+    warnings.simplefilter("ignore")
+    s, r = args.seconds, args.repeats
+
+    mpe = mpe_rate(36, s, r)
+    print(f"mpe2 simple_spread, 36 agents: {mpe:,.0f} agent-steps/s (anchor)")
+    rows = []
+    for agents in (3, 11, 36, 100):
+        for label, kw in (
+            ("exact masks", {}),
+            ("fast masks", {"exact_masks": False}),
+            ("fast masks, 30 s tick", {"exact_masks": False, "tick_s": 30.0}),
+        ):
+            rate = caveswarm_rate(agents, s, r, **kw)
+            target = f">= {TARGET:,.0f}" if agents == 36 else "-"
+            rows.append(
+                (
+                    f"paper_1km, {agents} agents, {label}",
+                    f"{rate:,.0f} /s ({rate / mpe:.2f}x mpe2)",
+                    target,
+                    agents != 36 or rate >= TARGET,
+                )
+            )
+            print(f"{rows[-1][0]}: {rows[-1][1]}", flush=True)
+    report(rows)
+
+    if args.profile:
+        penv = parallel_env("paper_1km", team__n_robots=38, max_cycles=10**6)
+        rng = np.random.default_rng(1)
+        prof = cProfile.Profile()
+        prof.enable()
+        _run(penv, s, rng)
+        prof.disable()
+        pstats.Stats(prof).sort_stats("cumtime").print_stats(25)
+
+
+if __name__ == "__main__":
+    main()
