@@ -45,8 +45,9 @@ class BoxCave:
             d = np.minimum(d, db.min(axis=1))
         return d
 
-    def clearance(self, p: np.ndarray) -> np.ndarray:
-        return self.sdf(p)
+    def clearance(self, p: np.ndarray, upto: np.ndarray | None = None) -> np.ndarray:
+        d = self.sdf(p)
+        return d if upto is None else np.minimum(d, upto)
 
     def contains(self, p: np.ndarray) -> np.ndarray:
         return self.sdf(p) > 0
