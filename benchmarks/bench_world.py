@@ -21,14 +21,14 @@ import numpy as np
 from _util import report
 
 from caveswarm.config import Scenario
+from caveswarm.missions.table4 import run_cell
 from caveswarm.policies import RandomTeam
-from caveswarm.sim.table4 import run_cell
 from caveswarm.sim.world import World
 
 _SCALE = """
 import json, resource, time
 from caveswarm.config import Scenario
-from caveswarm.sim.run import run_mission
+from caveswarm.missions import run_mission
 s = Scenario.from_dict({"name": "scale", "cave": {"preset": "paper", "length_m": 20000.0},
     "team": {"n_robots": 700, "propellant_limit": False},
     "mission": {"resolution_mm2_per_px": 80.0, "coverage_fraction": 0.95}})

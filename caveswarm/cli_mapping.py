@@ -149,7 +149,7 @@ def table4_cmd(
         raise ConfigError("--workers", workers, "must be >= 1")
     chosen: list = list(names)
     if simulate or "simulated" in names:
-        from caveswarm.sim.table4 import simulate_cells, simulated_model
+        from caveswarm.missions.table4 import simulate_cells, simulated_model
 
         runs = simulate_cells(d_list, r_list, seed=seed, workers=workers, stops=stops,
                               overrides=parse_sets(sets))
@@ -162,7 +162,7 @@ def table4_cmd(
         plot_table4(tab, plot_path)
     click.echo(render(tab, fmt), nl=False)
     if runs is not None and fmt == "markdown":
-        from caveswarm.sim.table4 import render_breakdown
+        from caveswarm.missions.table4 import render_breakdown
 
         click.echo(render_breakdown(runs))
     if plot_path is not None:

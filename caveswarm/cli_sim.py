@@ -118,7 +118,8 @@ def simulate_cmd(
         _check_out(out_dir)
     sc = Scenario.load(path).with_overrides(overrides)
 
-    from caveswarm.sim.run import make_policy, run_world
+    from caveswarm.missions import make_policy
+    from caveswarm.sim.run import run_world
     from caveswarm.sim.world import World
 
     team_policy = make_policy(sc.mission.policy, sc.mission.policy_params)

@@ -103,7 +103,7 @@ def random_actor(seed: int):
 
 def scripted_return(variant: str, policy_name: str, seed: int, **env_kwargs) -> float:
     from caveswarm.env import parallel_env
-    from caveswarm.sim.run import make_policy
+    from caveswarm.missions import make_policy
 
     penv = parallel_env(variant, **env_kwargs)
     penv.reset(seed=seed)

@@ -1,23 +1,8 @@
-"""Run one mission to its end: a scenario and a team policy in, the mission's metrics out."""
+"""Drive a world with a team policy until its mission ends."""
 
 from __future__ import annotations
 
-from caveswarm.config import Scenario
-from caveswarm.errors import ConfigError
-from caveswarm.sim.world import ACTIVITIES, FAILED, World, WorldOptions
-
-
-def make_policy(name: str, params: dict | None = None):
-    """A scripted team policy by name (see `caveswarm.policies`) with its parameters."""
-    from caveswarm.policies import POLICIES
-
-    if name not in POLICIES:
-        raise ConfigError("mission.policy", name, f"must be one of {', '.join(POLICIES)}")
-    try:
-        return POLICIES[name](**(params or {}))
-    except TypeError as exc:
-        raise ConfigError("mission.policy_params", sorted(params or {}),
-                          f"not parameters of {name} ({exc})") from None
+from caveswarm.sim.world import FAILED, World
 
 
 def run_world(world: World, policy, progress=None, max_steps: int = 10_000_000) -> World:
@@ -38,21 +23,3 @@ def run_world(world: World, policy, progress=None, max_steps: int = 10_000_000) 
                           delivered_fraction=world.delivered_fraction)
     world.steps = steps
     return world
-
-
-def run_mission(scenario: Scenario, options: WorldOptions | None = None,
-                explorer_metrics: bool = False) -> dict[str, object]:
-    """Simulate the scenario with its policy; the mission's summary and time breakdown
-    (robot-seconds per activity; with `explorer_metrics`, the bucket brigade explorer's own)."""
-    mission = scenario.mission
-    policy = make_policy(mission.policy, mission.policy_params)
-    world = run_world(World(scenario, options=options), policy)
-    metrics = dict(world.summary())
-    metrics.update({f"robot_s_{k}": v for k, v in world.time_breakdown().items()})
-    metrics["steps"] = world.steps
-    if explorer_metrics:
-        e = getattr(policy, "explorer", world.n - 1)
-        for k, name in enumerate(ACTIVITIES):
-            metrics[f"explorer_{name}_s"] = float(world.time_in_s[e, k])
-        metrics["explorer_hop_s"] = metrics["explorer_hopping_s"]
-    return metrics

@@ -45,8 +45,11 @@ STATUS_NAMES = ("stowed", "active", "failed")
 # What each robot is doing, for the time accounting (index into World.time_in_s columns).
 ACTIVITIES = ("waiting", "idle", "holding", "hopping", "imaging", "descending", "ascending",
               "failed")
-_ACTIVITY_OF = {Act.IDLE: 1, Act.HOLD: 2, Act.HOP: 3, Act.PANORAMA: 4, Act.DESCEND: 5,
-                Act.ASCEND: 6, Act.TRAVEL: 3}
+# Activity of a busy robot by its action kind (index = Act value); idle otherwise.
+_ACTIVITY_OF = np.ones(max(a.value for a in Act) + 1, np.int64)
+for _act, _activity in ((Act.HOLD, 2), (Act.HOP, 3), (Act.TRAVEL, 3), (Act.PANORAMA, 4),
+                        (Act.DESCEND, 5), (Act.ASCEND, 6)):
+    _ACTIVITY_OF[_act] = _activity
 _EPS_S = 1e-9
 _STREAMS = ("hops", "faults", "radio", "policy")
 
@@ -118,6 +121,7 @@ class World:
         self.hard_landings = 0
         # Why each robot's latest order was refused ("" once an order starts).
         self.last_refusal = [""] * n
+        self._hard: dict[int, bool] = {}  # hops in flight that will land hard
         self.last_delivery_s = 0.0
         self.fuel_limited = team.propellant_limit
         self.log = EventLog()
@@ -237,11 +241,10 @@ class World:
         t0 = self.t
         t_end = self._move_data(t0, t_next)
         dt = t_end - t0
-        activity = np.where(self.status == FAILED, ACTIVITIES.index("failed"),
-                            np.where(self.busy_until > t0 + _EPS_S,
-                                     [_ACTIVITY_OF.get(Act(a), 1) for a in self.action], 1))
-        activity = np.where((self.status == STOWED) & (self.busy_until <= t0 + _EPS_S), 0,
-                            activity)
+        busy = self.busy_until > t0 + _EPS_S
+        activity = np.where(busy, _ACTIVITY_OF[np.maximum(self.action, 0)], 1)
+        activity[~busy & (self.status == STOWED)] = 0
+        activity[self.status == FAILED] = ACTIVITIES.index("failed")
         np.add.at(self.time_in_s, (np.arange(self.n), activity), dt)
         self.t = t_end
         if not self.done:
@@ -393,7 +396,6 @@ class World:
         if kind != Act.IDLE:
             self.log.add(self.t, i, ACT_NAMES[kind], "started", duration_s=duration_s, **detail)
         if kind in (Act.HOP, Act.TRAVEL):
-            self._hard = getattr(self, "_hard", {})
             self._hard[i] = detail.get("hard", False)
 
     # -- finishing actions -----------------------------------------------------------------
@@ -598,8 +600,7 @@ def mappable_faces(cave: Cave, coverage: CoverageMap, radius_m: float) -> np.nda
     reach = coverage._range_m()
     pts, tangents = rest_lattice(cave, coverage, radius_m)
     mask = np.zeros(coverage.n_faces, bool)
-    mask[faces_seen_from(coverage.rig, reach, pts, tangents, coverage.centroids,
-                         coverage_tree(coverage))] = True
+    mask[faces_seen_from(coverage.rig, reach, pts, tangents, coverage.centroids)] = True
     return mask
 
 
@@ -609,15 +610,6 @@ def rest_lattice(cave: Cave, coverage: CoverageMap, radius_m: float
     most 2 m), five lateral offsets across the floor."""
     step = float(np.clip(coverage._range_m() / 2.0, 0.25, 2.0))
     return resting_lattice(cave, radius_m, step, offsets_frac=(-1.0, -0.5, 0.0, 0.5, 1.0))
-
-
-def coverage_tree(coverage: CoverageMap):
-    """KD-tree over all face centroids (built once per coverage map)."""
-    from scipy.spatial import cKDTree
-
-    if getattr(coverage, "_all_tree", None) is None:
-        coverage._all_tree = cKDTree(coverage.centroids)
-    return coverage._all_tree
 
 
 def _subset_plan(plan, sel: np.ndarray):

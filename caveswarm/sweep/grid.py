@@ -4,7 +4,7 @@ A sweep file is TOML::
 
     name = "table4"                          # optional (default: the file's stem)
     description = "the paper's Table 4"      # optional
-    run = "caveswarm.sim.run:run_mission"    # optional: any importable module:function
+    run = "caveswarm.missions:run_mission"    # optional: any importable module:function
     base = "paper_1km"                       # a scenario file (relative to this file) or name,
     seeds = 3                                # replicates: a count (0, 1, 2) or a list of seeds
     metrics = ["time_s", "delivered_fraction"]   # optional: what to record (default: all)
@@ -42,7 +42,7 @@ from typing import Any
 from caveswarm.config import SCENARIO_DIR, Scenario
 from caveswarm.errors import ConfigError
 
-DEFAULT_RUN = "caveswarm.sim.run:run_mission"
+DEFAULT_RUN = "caveswarm.missions:run_mission"
 TOP_KEYS = ("name", "description", "run", "base", "seeds", "metrics", "vary", "zip")
 MAX_RUNS = 1_000_000
 

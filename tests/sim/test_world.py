@@ -11,9 +11,10 @@ import pytest
 
 from caveswarm.config import Scenario
 from caveswarm.errors import CaveswarmError, ConfigError
+from caveswarm.missions import run_mission
 from caveswarm.policies import BucketBrigade
 from caveswarm.sim.actions import Act, Actions
-from caveswarm.sim.run import run_mission, run_world
+from caveswarm.sim.run import run_world
 from caveswarm.sim.world import FAILED, World
 
 

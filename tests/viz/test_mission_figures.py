@@ -8,8 +8,9 @@ import pytest
 from PIL import Image
 
 from caveswarm.config import Scenario
+from caveswarm.missions import make_policy
 from caveswarm.sim.events import EventLog
-from caveswarm.sim.run import make_policy, run_world
+from caveswarm.sim.run import run_world
 from caveswarm.sim.world import ACTIVITIES, World
 from caveswarm.viz import mission_figures as mf
 

@@ -40,7 +40,7 @@ def cell_scenario(length_m: float, res_mm2_per_px: float, seed: int = 0,
 
 def run_cell(args: tuple) -> dict[str, object]:
     """One cell's mission (a top-level function, so worker processes can run it)."""
-    from caveswarm.sim.run import run_mission
+    from caveswarm.missions import run_mission
 
     length_m, res, seed, stops, *rest = args
     overrides = rest[0] if rest else None
