@@ -36,10 +36,8 @@ from caveswarm.config import Scenario
 from caveswarm.env import spaces as sp
 from caveswarm.env.rewards import REWARD_TERMS, RewardConfig, RewardTracker, disconnected_count
 from caveswarm.errors import ConfigError
-from caveswarm.radio.links import make_link_model
 from caveswarm.sim.actions import Actions
-from caveswarm.sim.faults import draw_faults
-from caveswarm.sim.world import _STREAMS, FAILED, STATUS_NAMES, World, WorldOptions, build_cave
+from caveswarm.sim.world import FAILED, STATUS_NAMES, World, WorldOptions, build_cave
 
 _TEMPLATE_CACHE: dict[tuple, tuple[World, sp.CaveBins]] = {}
 _TEMPLATE_CACHE_MAX = 8
@@ -61,8 +59,8 @@ def _template(scenario: Scenario, options: WorldOptions) -> tuple[World, sp.Cave
 def fresh_world(template: World, seed: int) -> World:
     """A World in its initial state, as `World(scenario with seed, cave=template.cave)` builds
     it, without rebuilding the coverage map: a copy of the template's mutable state sharing the
-    cave and the map's geometry, with the random streams, link model and drawn faults redone
-    from `seed` exactly as `World.__init__` does (tests check the two agree)."""
+    cave and the map's geometry, reseeded (`World.reseed`, as `World.__init__` ends; tests
+    check the two agree)."""
     cov = template.coverage
     memo: dict[int, Any] = {id(template.cave): template.cave}
     for v in vars(template.cave).values():
@@ -71,18 +69,7 @@ def fresh_world(template: World, seed: int) -> World:
         if k not in _COVERAGE_MUTABLE:
             memo[id(v)] = v
     world = copy.deepcopy(template, memo)
-    if seed == template.scenario.seed:
-        return world
-    scenario = template.scenario.model_copy(update={"seed": int(seed)})
-    seeds = np.random.SeedSequence([0x5157, scenario.seed]).spawn(len(_STREAMS))
-    world.rng = {k: np.random.default_rng(s) for k, s in zip(_STREAMS, seeds, strict=True)}
-    world.scenario = scenario
-    radio = scenario.radio
-    if radio.model != "disk_los":
-        params = dict(radio.params)
-        params["rng"] = world.rng["radio"]
-        world.link_model = make_link_model(radio.model, **params)
-    world.faults = draw_faults(scenario.faults, world.n, world.rng["faults"])
+    world.reseed(seed)
     return world
 
 

@@ -79,7 +79,7 @@ class RewardTracker:
     ) -> tuple[float, dict[str, float]]:
         """Team reward since the last call, and its terms (already weighted)."""
         c = self.config
-        target = max(world._target_area, 1e-12)
+        target = max(world.target_area_m2, 1e-12)
         dt_h = (world.t - self.t_s) / 3600.0
         failed = int((world.status == FAILED).sum())
         fuel = float(world.fuel_kg.sum())

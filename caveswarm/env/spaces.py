@@ -43,12 +43,13 @@ Discrete actions (default), `N_ACTIONS` = 10:
 | 8 | panorama      | PANORAMA (60 s turret turn)                                               |
 | 9 | descend       | DESCEND the skylight (only from the rim)                                  |
 
-The mask (int8, 1 = feasible now) is exact by default (`exact_masks=True`): hops are planned
-with the World's own hop planner (`physics.hop.plan_hops`, deterministic) against its
-propellant, the cave's ceiling and any rock fall, descents with `skylight_descent`. A busy
-robot may only `hold` (the World ignores orders to busy robots). With `exact_masks=False`
-(faster: one hop plan per chosen hop instead of seven per free robot) hops are masked only
-where they have no target; a chosen hop the World would refuse is caught before it is sent.
+The mask (int8, 1 = feasible now) is exact by default (`exact_masks=True`): it is the
+World's own answer (`World.hops_feasible`: its memoised hop planner against the propellant, the
+cave's ceiling and any rock fall; `World.descent_feasible`), so the chosen hop is not planned
+again when it is ordered. A busy robot may only `hold` (the World ignores orders to busy
+robots). With `exact_masks=False` (one hop plan per chosen hop instead of seven per free robot)
+hops are masked only where they have no target; a chosen hop the World would refuse is caught
+before it is sent.
 An action outside the mask is not sent: the robot holds and `infos` says so.
 
 Continuous actions (`action_type="box"`): Box([-1, -1, -1], [1, 1, 1]):
@@ -64,7 +65,6 @@ from dataclasses import dataclass
 import numpy as np
 from gymnasium import spaces
 
-from caveswarm.physics.hop import plan_hops, skylight_descent
 from caveswarm.sim.actions import Act, Actions, along_passage
 from caveswarm.sim.world import ACTIVE, FAILED, STOWED, World
 
@@ -132,17 +132,6 @@ class CaveBins:
         face_bin = offset[passage] + b
         area = np.bincount(face_bin, world.coverage.area_m2[faces], minlength=int(n_bins.sum()))
         return cls(offset, n_bins, length, face_bin, faces, area)
-
-
-def descent_feasible(world: World, robots: np.ndarray) -> np.ndarray:
-    """Could `robots` (on the rim) descend the skylight now? The World's own check."""
-    if robots.size == 0:
-        return np.zeros(0, bool)
-    depth = world.cave.base0[2] - world.cave.base1[2]
-    cost = skylight_descent(np.full(robots.size, depth), world.g,
-                            fuel_kg=world._usable_fuel(robots), robot=world.robot,
-                            mode=world.options.descent_mode)  # fmt: skip
-    return np.asarray(cost["feasible"], bool)
 
 
 class Observer:
@@ -264,64 +253,22 @@ class Observer:
         return np.minimum(ahead, far), np.minimum(behind, far)
 
     # -- actions ---------------------------------------------------------------------------
-    def hop_targets(self, world: World) -> np.ndarray:
-        """(N, 7, 3) targets of the hop actions 1..7 (NaN where none), centreline."""
-        n = world.n
-        out = np.full((n, 7, 3), np.nan)
-        act = np.flatnonzero(world.status == ACTIVE)
-        if act.size == 0:
+    def hop_targets(self, world: World, robots: np.ndarray) -> np.ndarray:
+        """(N, 7, 3) targets of the hop actions 1..7 of `robots` (NaN elsewhere), centreline."""
+        out = np.full((world.n, 7, 3), np.nan)
+        if robots.size == 0:
             return out
-        pos = np.repeat(world.pos[act], 6, axis=0)
-        out[act, :6] = along_passage(
-            world.cave, pos, np.tile(HOP_DELTA_M, act.size), 0.0, world.robot.radius_m
+        pos = np.repeat(world.pos[robots], 6, axis=0)
+        out[robots, :6] = along_passage(
+            world.cave, pos, np.tile(HOP_DELTA_M, robots.size), 0.0, world.robot.radius_m
         ).reshape(-1, 6, 3)
-        fr = self._frontier[act]
-        has = np.isfinite(fr) & (np.abs(fr - self.station[act]) > 0.5)
+        fr = self._frontier[robots]
+        has = np.isfinite(fr) & (np.abs(fr - self.station[robots]) > 0.5)
         if has.any():
-            delta = np.clip(fr[has] - self.station[act][has], -self.max_hop_m, self.max_hop_m)
-            out[act[has], 6] = along_passage(
-                world.cave, world.pos[act[has]], delta, 0.0, world.robot.radius_m
+            delta = np.clip(fr[has] - self.station[robots][has], -self.max_hop_m, self.max_hop_m)
+            out[robots[has], 6] = along_passage(
+                world.cave, world.pos[robots[has]], delta, 0.0, world.robot.radius_m
             )
-        return out
-
-    def hops_feasible(self, world: World, idx: np.ndarray, targets: np.ndarray) -> np.ndarray:
-        """Would the World accept a hop of robots `idx` to `targets` now? Mirrors the checks of
-        `World._start_hops` (planner, propellant limit, rock falls)."""
-        ok = np.isfinite(targets).all(axis=1)
-        if not ok.any():
-            return ok
-        rows = np.flatnonzero(ok)
-        starts, ends = world.pos[idx[rows]], targets[rows]
-        fuel = world._usable_fuel(idx[rows])
-        plan = plan_hops(world.cave, starts, ends, fuel_kg=fuel, robot=world.robot, g=world.g,
-                         config=world.hop_config)  # fmt: skip
-        good = plan.feasible & ~world._crosses_rockfall(starts, ends)
-        if world.fuel_limited:
-            good &= plan.propellant_kg <= fuel + 1e-12
-        ok[rows] = good
-        return ok
-
-    def _cached_hops_feasible(self, world: World, act: np.ndarray,
-                              targets: np.ndarray) -> np.ndarray:  # fmt: skip
-        """`hops_feasible` of the 7 hop actions of robots `act`, reusing a robot's last answer
-        while nothing it depends on changed: a robot that held or took a panorama is free again
-        at the same place with the same propellant, and the planner is deterministic."""
-        cache = self.__dict__.setdefault("_hop_cache", {})
-        n_rock = len(world._rock_closed)
-        keys = [(world.pos[i].tobytes(), float(world.fuel_kg[i]), n_rock, targets[j].tobytes())
-                for j, i in enumerate(act)]  # fmt: skip
-        out = np.zeros((act.size, 7), bool)
-        miss = [j for j, i in enumerate(act) if cache.get(int(i), (None,))[0] != keys[j]]
-        missed = set(miss)
-        for j, i in enumerate(act):
-            if j not in missed:
-                out[j] = cache[int(i)][1]
-        if miss:
-            m = np.array(miss)
-            feas = self.hops_feasible(world, np.repeat(act[m], 7), targets[m].reshape(-1, 3))
-            out[m] = feas.reshape(-1, 7)
-            for j in miss:
-                cache[int(act[j])] = (keys[j], out[j].copy())
         return out
 
     def masks(self, world: World) -> tuple[np.ndarray, np.ndarray]:
@@ -329,18 +276,19 @@ class Observer:
         n = world.n
         mask = np.zeros((n, N_ACTIONS), np.int8)
         mask[:, HOLD] = 1
-        targets = self.hop_targets(world)
         free = world.free
         stowed = free & (world.status == STOWED)
         act = np.flatnonzero(free & (world.status == ACTIVE))
+        targets = self.hop_targets(world, act)
         if act.size:
             if self.exact_masks:
-                mask[act, 1:8] = self._cached_hops_feasible(world, act, targets[act])
+                hops = world.hops_feasible(np.repeat(act, 7), targets[act].reshape(-1, 3))
+                mask[act, 1:8] = hops.reshape(-1, 7)
             else:  # cheap: the chosen hop is planned (and refused if need be) in decode
                 mask[act, 1:8] = np.isfinite(targets[act]).all(axis=2)
             mask[act, PANORAMA] = 1
         st = np.flatnonzero(stowed)
-        mask[st, DESCEND] = descent_feasible(world, st)
+        mask[st, DESCEND] = world.descent_feasible(st)
         return mask, targets
 
     def decode_discrete(
@@ -361,7 +309,7 @@ class Observer:
         actions.set(hold, Act.HOLD, duration_s=self.hold_s)
         hop = np.flatnonzero(go & (c >= 1) & (c <= 7))
         if hop.size and not self.exact_masks:
-            ok = self.hops_feasible(world, hop, targets[hop, c[hop] - 1])
+            ok = world.hops_feasible(hop, targets[hop, c[hop] - 1])
             refused[hop[~ok]] = True
             c[hop[~ok]] = HOLD
             actions.set(hop[~ok], Act.HOLD, duration_s=self.hold_s)
@@ -385,7 +333,7 @@ class Observer:
         stowed = go & (world.status == STOWED)
         active = go & (world.status == ACTIVE)
         st = np.flatnonzero(stowed & scan)
-        ok = descent_feasible(world, st)
+        ok = world.descent_feasible(st)
         actions.set(st[ok], Act.DESCEND)
         refused[st[~ok]] = True
         actions.set(np.flatnonzero(active & scan), Act.PANORAMA)
@@ -396,7 +344,7 @@ class Observer:
             half = max(0.5 * spec.floor_fraction * spec.width_m - 0.3, 0.0)
             tgt = along_passage(world.cave, world.pos[hop], delta[hop], a[hop, 1] * half,
                                 world.robot.radius_m)  # fmt: skip
-            ok = self.hops_feasible(world, hop, tgt)
+            ok = world.hops_feasible(hop, tgt)
             actions.set(hop[ok], Act.HOP, tgt[ok])
             refused[hop[~ok]] = True
         hold = go & (actions.kind == Act.NONE)

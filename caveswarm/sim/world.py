@@ -14,7 +14,7 @@ Only data that reaches Base 0 counts as mapped.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
@@ -26,6 +26,7 @@ from caveswarm.mapping.coverage import CoverageMap
 from caveswarm.physics.body import MassBudget, SphereX, gravity_mps2
 from caveswarm.physics.hop import (
     HopConfig,
+    HopPlan,
     execute_hops,
     plan_hops,
     skylight_ascent,
@@ -52,6 +53,8 @@ for _act, _activity in ((Act.HOLD, 2), (Act.HOP, 3), (Act.TRAVEL, 3), (Act.PANOR
     _ACTIVITY_OF[_act] = _activity
 _EPS_S = 1e-9
 _STREAMS = ("hops", "faults", "radio", "policy")
+_PLAN_FIELDS = tuple(f.name for f in fields(HopPlan))
+_PLAN_MEMO = 4096  # hop plans remembered (about 1 kB each)
 
 
 @dataclass(frozen=True)
@@ -93,8 +96,6 @@ class World:
                  options: WorldOptions | None = None):
         self.scenario = scenario
         self.options = options or WorldOptions()
-        seeds = np.random.SeedSequence([0x5157, scenario.seed]).spawn(len(_STREAMS))
-        self.rng = {k: np.random.default_rng(s) for k, s in zip(_STREAMS, seeds, strict=True)}
         self.cave = cave if cave is not None else build_cave(scenario)
         self.g = gravity_mps2(self.cave.spec.body)
         team = scenario.team
@@ -126,14 +127,8 @@ class World:
         self.fuel_limited = team.propellant_limit
         self.log = EventLog()
 
-        # Radio.
+        # Radio (the link model is made with the random streams, in `reseed`).
         radio = scenario.radio
-        params = dict(radio.params)
-        if radio.model == "disk_los":
-            params["range_m"] = radio.range_m
-        else:
-            params["rng"] = self.rng["radio"]
-        self.link_model = make_link_model(radio.model, **params)
         self.transport = Transport(self.n_total, radio.buffer_bytes, base=0)
         self._links = None
         self._routes = None
@@ -154,14 +149,33 @@ class World:
                                                             self.robot.radius_m)
         self.target_mask = self.coverage.wall_mask() & mappable_faces(self.cave, self.coverage,
                                                                       self.robot.radius_m)
-        self._target_area = float(self.coverage.area_m2[self.target_mask].sum())
+        self.target_area_m2 = float(self.coverage.area_m2[self.target_mask].sum())
         self.delivered_fraction = 0.0
         self.delivered_area_m2 = 0.0
 
-        self.faults = draw_faults(scenario.faults, n, self.rng["faults"])
         self._rock_closed: list[tuple[int, float]] = []
+        self._plans: dict[bytes, tuple] = {}
         self.done = False
         self.outcome = ""
+        self.reseed(scenario.seed)
+
+    def reseed(self, seed: int) -> None:
+        """Derive everything random from `seed`: the independent streams (hops, faults, radio,
+        policy), the link model that draws from the radio stream and the fault schedule.
+        `World(scenario)` ends with `reseed(scenario.seed)`; a copy of a fresh world reseeded
+        is the same as a world built with that seed (the env resets this way)."""
+        if seed != self.scenario.seed:
+            self.scenario = self.scenario.model_copy(update={"seed": int(seed)})
+        seeds = np.random.SeedSequence([0x5157, int(seed)]).spawn(len(_STREAMS))
+        self.rng = {k: np.random.default_rng(s) for k, s in zip(_STREAMS, seeds, strict=True)}
+        radio = self.scenario.radio
+        params = dict(radio.params)
+        if radio.model == "disk_los":
+            params["range_m"] = radio.range_m
+        else:
+            params["rng"] = self.rng["radio"]
+        self.link_model = make_link_model(radio.model, **params)
+        self.faults = draw_faults(self.scenario.faults, self.n, self.rng["faults"])
 
     # -- views used by policies and the environment ----------------------------------------
     @property
@@ -282,7 +296,7 @@ class World:
                 continue
             ok_place = stowed[idx] if want else ~stowed[idx] & self._at_foot(idx)
             mode = self.options.descent_mode if want else "burn_coast"
-            cost = fn(np.full(idx.size, depth), self.g, fuel_kg=self._usable_fuel(idx),
+            cost = fn(np.full(idx.size, depth), self.g, fuel_kg=self.usable_fuel(idx),
                       robot=self.robot, mode=mode)
             for j, i in enumerate(idx):
                 if not ok_place[j]:
@@ -325,9 +339,8 @@ class World:
         first = np.concatenate([[0], np.cumsum(n_legs)[:-1]])
         starts = np.concatenate([np.vstack([self.pos[i][None], leg[:-1]])
                                  for i, leg in zip(idx, legs, strict=True)])
-        fuel = self._usable_fuel(idx)
-        plan = plan_hops(self.cave, starts, ends, fuel_kg=fuel[owner], robot=self.robot,
-                         g=self.g, config=self.hop_config)
+        fuel = self.usable_fuel(idx)
+        plan = self.plan_hops(starts, ends, fuel[owner])
         ok_leg = plan.feasible & ~self._crosses_rockfall(starts, ends)
         spent = np.where(ok_leg, plan.propellant_kg, np.inf)
         names = plan.reason_names()
@@ -377,12 +390,63 @@ class World:
             self._begin(i, kind, float(out.t_flight_s[sl].sum()), propellant_kg=prop,
                         target=target[j], hard=bool(out.hard_landing[sl][-1]), **extra)
 
+    def plan_hops(self, starts: np.ndarray, ends: np.ndarray, fuel_kg: np.ndarray) -> HopPlan:
+        """Mesh-checked hops (`physics.hop.plan_hops`) in this cave with this robot, memoised
+        by (start, target, propellant). The planner is deterministic and plans each row on its
+        own, so a hop asked about twice (an env's action mask, then the order itself) is
+        planned once with bit-identical results. Bounded: the memo is dropped when full."""
+        keys = [a.tobytes() + b.tobytes() + f.tobytes()
+                for a, b, f in zip(starts, ends, np.asarray(fuel_kg, np.float64), strict=True)]
+        miss = [j for j, k in enumerate(keys) if k not in self._plans]
+        if miss:
+            m = np.array(miss)
+            new = plan_hops(self.cave, starts[m], ends[m], fuel_kg=fuel_kg[m], robot=self.robot,
+                            g=self.g, config=self.hop_config)
+            if len(self._plans) + len(miss) > _PLAN_MEMO:
+                self._plans.clear()
+            cols = [getattr(new, f) for f in _PLAN_FIELDS]
+            for r, j in enumerate(miss):
+                self._plans[keys[j]] = tuple(c[r] for c in cols)
+        if not keys:
+            return plan_hops(self.cave, starts, ends, robot=self.robot, g=self.g)
+        return HopPlan(*(np.array(col) for col in zip(*(self._plans[k] for k in keys),
+                                                         strict=True)))
+
+    def hops_feasible(self, robots: np.ndarray, targets: np.ndarray) -> np.ndarray:
+        """Would a hop of each of `robots` to its row of `targets` be accepted now? The checks
+        `step` makes: the planner, the rock falls and (with the limit) the propellant. NaN
+        targets are not feasible."""
+        robots = np.asarray(robots, np.int64)
+        ok = np.isfinite(targets).all(axis=1)
+        rows = np.flatnonzero(ok)
+        if rows.size == 0:
+            return ok
+        starts, ends = self.pos[robots[rows]], targets[rows]
+        fuel = self.usable_fuel(robots[rows])
+        plan = self.plan_hops(starts, ends, fuel)
+        good = plan.feasible & ~self._crosses_rockfall(starts, ends)
+        if self.fuel_limited:
+            good &= plan.propellant_kg <= fuel + 1e-12
+        ok[rows] = good
+        return ok
+
+    def descent_feasible(self, robots: np.ndarray) -> np.ndarray:
+        """Could `robots` (on the rim) descend the skylight now? The check `step` makes."""
+        robots = np.asarray(robots, np.int64)
+        if robots.size == 0:
+            return np.zeros(0, bool)
+        depth = self.cave.base0[2] - self.cave.base1[2]
+        cost = skylight_descent(np.full(robots.size, depth), self.g,
+                                fuel_kg=self.usable_fuel(robots), robot=self.robot,
+                                mode=self.options.descent_mode)
+        return np.asarray(cost["feasible"], bool) & (self.status[robots] == STOWED)
+
     def _refuse(self, i: int, action: str, why: str, **detail) -> None:
         """An order refused: logged, and kept as the robot's last refusal for the policies."""
         self.last_refusal[i] = why
         self.log.add(self.t, i, action, "refused", reason=why, **detail)
 
-    def _usable_fuel(self, idx: np.ndarray) -> np.ndarray:
+    def usable_fuel(self, idx: np.ndarray) -> np.ndarray:
         """Propellant the physics may spend: what is on board, or (no limit) a full load."""
         if self.fuel_limited:
             return np.maximum(self.fuel_kg[idx], 0.0)
@@ -482,7 +546,7 @@ class World:
         if done_any:
             ok = self.target_mask & (self.delivered_res <= self.res_target)
             self.delivered_area_m2 = float(self.coverage.area_m2[ok].sum())
-            self.delivered_fraction = self.delivered_area_m2 / max(self._target_area, 1e-12)
+            self.delivered_fraction = self.delivered_area_m2 / max(self.target_area_m2, 1e-12)
         return done_any
 
     def _mission_complete(self) -> bool:
@@ -614,6 +678,4 @@ def rest_lattice(cave: Cave, coverage: CoverageMap, radius_m: float
 
 def _subset_plan(plan, sel: np.ndarray):
     """Rows `sel` of a HopPlan (all its arrays share the first axis)."""
-    from dataclasses import fields, replace
-
     return replace(plan, **{f.name: getattr(plan, f.name)[sel] for f in fields(plan)})
