@@ -17,7 +17,7 @@ import numpy as np
 from caveswarm.errors import ConfigError
 from caveswarm.policies.moves import PaperStops, StopPlanner, sweep_key
 from caveswarm.radio.relays import plan_relays
-from caveswarm.sim.actions import Act, Actions
+from caveswarm.sim.actions import Act, Actions, kind_in
 from caveswarm.sim.routes import next_waypoint, resting_point
 from caveswarm.sim.world import ACTIVE, FAILED, STOWED, World
 
@@ -130,10 +130,10 @@ class BucketBrigade:
     def act(self, world: World) -> Actions:
         actions = Actions.none(world.n)
         free = world.free
-        refused = free & np.isin(self.last_order, [Act.HOP, Act.TRAVEL]) & \
+        refused = free & kind_in(self.last_order, Act.HOP, Act.TRAVEL) & \
             (np.linalg.norm(world.pos - self.last_pos, axis=1) < 1e-9)
         self.hop_cap[refused] = np.maximum(self.hop_cap[refused] / 2.0, 1.0)
-        moved = free & ~refused & np.isin(self.last_order, [Act.HOP, Act.TRAVEL])
+        moved = free & ~refused & kind_in(self.last_order, Act.HOP, Act.TRAVEL)
         self.hop_cap[moved] = self.max_hop_m
 
         descend = free & (world.status == STOWED)
@@ -183,7 +183,7 @@ class BucketBrigade:
         idle_mappers = all(free[m] or world.status[m] == FAILED for m in self.mappers)
         self.finished = not mapping and not self.queue and busy_relays == 0 and idle_mappers
         self.last_order = np.where(free, actions.kind, self.last_order)
-        self.moves += free & np.isin(actions.kind, [Act.HOP, Act.TRAVEL])
+        self.moves += free & kind_in(actions.kind, Act.HOP, Act.TRAVEL)
         self.last_pos = world.pos.copy()
         return actions
 

@@ -24,6 +24,15 @@ class Act(IntEnum):
 
 
 ACT_NAMES = {a.value: a.name.lower() for a in Act}
+_N_KINDS = max(a.value for a in Act) + 2  # kinds run from NONE = -1 without gaps
+
+
+def kind_in(kind: np.ndarray, *kinds: Act) -> np.ndarray:
+    """Elementwise `kind in kinds` for valid kinds, by table lookup (np.isin costs ten
+    times more on a team-sized array, and this runs several times a step)."""
+    table = np.zeros(_N_KINDS, bool)
+    table[[int(k) + 1 for k in kinds]] = True
+    return table[kind + 1]
 
 
 @dataclass
@@ -56,11 +65,11 @@ class Actions:
         if self.kind.shape != (n,) or self.target.shape != (n, 3) or self.duration_s.shape != (n,):
             raise ConfigError("actions", (self.kind.shape, self.target.shape),
                               f"must hold one row per robot ({n})")
-        bad = ~np.isin(self.kind, [a.value for a in Act])
+        bad = (self.kind < Act.NONE) | (self.kind > _N_KINDS - 2)
         if bad.any():
             raise ConfigError("actions.kind", int(self.kind[bad][0]),
                               f"must be one of {sorted(a.value for a in Act)}")
-        hop = np.isin(self.kind, [Act.HOP, Act.TRAVEL])
+        hop = kind_in(self.kind, Act.HOP, Act.TRAVEL)
         if hop.any() and not np.isfinite(self.target[hop]).all():
             raise ConfigError("actions.target", "NaN", "a hop needs a finite target")
         hold = self.kind == Act.HOLD

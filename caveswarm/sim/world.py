@@ -35,7 +35,7 @@ from caveswarm.physics.hop import (
 from caveswarm.radio.links import make_link_model
 from caveswarm.radio.network import Transport, routes_to_base
 from caveswarm.radio.relays import plan_relays
-from caveswarm.sim.actions import ACT_NAMES, Act, Actions
+from caveswarm.sim.actions import ACT_NAMES, Act, Actions, kind_in
 from caveswarm.sim.events import MISSION, EventLog
 from caveswarm.sim.faults import draw_faults
 from caveswarm.sim.reach import faces_seen_from, resting_lattice
@@ -259,7 +259,7 @@ class World:
         activity = np.where(busy, _ACTIVITY_OF[np.maximum(self.action, 0)], 1)
         activity[~busy & (self.status == STOWED)] = 0
         activity[self.status == FAILED] = ACTIVITIES.index("failed")
-        np.add.at(self.time_in_s, (np.arange(self.n), activity), dt)
+        self.time_in_s[np.arange(self.n), activity] += dt  # one cell per robot
         self.t = t_end
         if not self.done:
             self._finish_actions(t_end)
@@ -310,7 +310,7 @@ class World:
                     self._begin(i, k, float(cost["t_s"][j]),
                                 propellant_kg=float(cost["propellant_kg"][j]))
 
-        idx = np.flatnonzero(np.isin(kind, [Act.HOP, Act.TRAVEL]))
+        idx = np.flatnonzero(kind_in(kind, Act.HOP, Act.TRAVEL))
         if idx.size:
             self._start_hops(idx, actions.target[idx], stowed, kind[idx] == Act.TRAVEL)
 
@@ -469,7 +469,7 @@ class World:
         if ending.size == 0:
             return
         kinds = self.action[ending]
-        moved = np.isin(kinds, [Act.HOP, Act.TRAVEL, Act.DESCEND, Act.ASCEND])
+        moved = kind_in(kinds, Act.HOP, Act.TRAVEL, Act.DESCEND, Act.ASCEND)
         if moved.any():
             rows = ending[moved]
             self.pos[rows] = self.pending_pos[rows]
@@ -521,9 +521,10 @@ class World:
                 links, routes = self.links()
                 before = self.transport.delivered_bytes
                 self.transport.step(links, routes, t, dt)
-                if self.transport.delivered_bytes > before:
+                delivered = self.transport.delivered_bytes > before
+                if delivered:
                     self.last_delivery_s = t + dt
-                if self._account_deliveries() and self._mission_complete():
+                if delivered and self._account_deliveries() and self._mission_complete():
                     self.done, self.outcome = True, "complete"
                     self.log.add(t + dt, MISSION, "mission", "complete",
                                  delivered_fraction=self.delivered_fraction)
