@@ -195,7 +195,8 @@ class CaveswarmParallelEnv(ParallelEnv):
         self.cycles = 0
         self._mask, self._targets = self.observer.masks(self.world)
         self._obs = self.observer.observe(self.world)
-        infos = {a: self._info(i, False, 0.0, {}) for a, i in self._alive_items()}
+        infos = self._infos([i for _, i in self._alive_items()], np.zeros(self.world.n, bool),
+                            0.0, {})
         obs = {a: self._agent_obs(i) for a, i in self._alive_items()}
         if self.render_mode == "human":
             self.render()
@@ -261,14 +262,14 @@ class CaveswarmParallelEnv(ParallelEnv):
             self._mask = np.zeros_like(self._mask)
             self._mask[:, sp.HOLD] = 1
         dt = world.t - t0
-        obs, rew, term, trunc, info = {}, {}, {}, {}, {}
+        obs, rew, term, trunc = {}, {}, {}, {}
+        info = self._infos(alive, refused, dt, terms)
         for i in alive:
             a = self.possible_agents[i]
             obs[a] = self._agent_obs(i)
             rew[a] = float(per_agent)
             term[a] = bool(newly_failed[i] or complete)
             trunc[a] = bool(out_of_time and not term[a])
-            info[a] = self._info(i, bool(refused[i]), dt, terms)
         self.agents = [a for a in self.agents if not (term[a] or trunc[a])]
         if self.render_mode == "human":
             self.render()
@@ -282,22 +283,27 @@ class CaveswarmParallelEnv(ParallelEnv):
             return {"observation": self._obs[i].copy(), "action_mask": self._mask[i].copy()}
         return self._obs[i].copy()
 
-    def _info(self, i: int, refused: bool, dt_s: float, terms: dict) -> dict:
+    def _infos(self, agents: list[int], refused: np.ndarray, dt_s: float, terms: dict
+               ) -> dict[str, dict]:
+        """Per-agent infos: the team's figures (the same for all) plus each agent's own."""
         # Numbers and arrays only, the same keys every step: TorchRL builds its info spec from
         # the first infos and converts every value to a tensor.
-        info = {
+        team = {
             "t_s": float(self.world.t),
             "dt_s": float(dt_s),
-            "refused": bool(refused),
-            "status": int(self.world.status[i]),
             "mission_complete": bool(self.world.outcome == "complete"),
             "delivered_fraction": float(self.world.delivered_fraction),
         }
         for k in REWARD_TERMS:
-            info[f"reward_{k}"] = float(terms.get(k, 0.0))
-        if self.action_type == "discrete":
-            info["action_mask"] = self._mask[i].copy()
-        return info
+            team[f"reward_{k}"] = float(terms.get(k, 0.0))
+        status = self.world.status.tolist()
+        out = {}
+        for i in agents:
+            info = {"refused": bool(refused[i]), "status": status[i], **team}
+            if self.action_type == "discrete":
+                info["action_mask"] = self._mask[i].copy()
+            out[self.possible_agents[i]] = info
+        return out
 
     def state(self) -> np.ndarray:
         """All robots' observation vectors, concatenated in `possible_agents` order (float32)."""

@@ -149,21 +149,30 @@ class Observer:
         self.hold_s = hold_s
         self.max_hop_m = max_hop_m
         self.exact_masks = exact_masks
+        self.cum_target = np.concatenate([[0.0], np.cumsum(self.bins.target_area)])
+        self._map_updates: int | None = None  # the world's map_updates last read
+        self._pos: np.ndarray | None = None  # robot positions last read
         self.refresh(world)
 
     # -- per-step world summaries ----------------------------------------------------------
     def refresh(self, world: World) -> None:
-        """Re-read what changes: imaged wall per bin, robot stations, frontiers."""
+        """Re-read what changed: imaged wall per bin (after a map update), robot stations and
+        frontiers (after a map update or a move)."""
         b = self.bins
-        ok = world.coverage.best_res_mm2_per_px[b.target_faces] <= world.res_target
-        area = world.coverage.area_m2[b.target_faces]
-        self.imaged_bin = np.bincount(b.face_bin[ok], area[ok], minlength=b.target_area.size)
-        self.imaged_area_m2 = float(self.imaged_bin.sum())
-        self.cum_target = np.concatenate([[0.0], np.cumsum(b.target_area)])
-        self.cum_imaged = np.concatenate([[0.0], np.cumsum(self.imaged_bin)])
-        self.open_bin = (b.target_area > 0) & (self.imaged_bin < FRONTIER_DONE_FRAC * b.target_area)
-        self.station, self.offset, self.passage = world.cave.locate(world.pos)
-        self._frontier = self._nearest_open()
+        map_changed = world.map_updates != self._map_updates
+        if map_changed:
+            self._map_updates = world.map_updates
+            ok = world.coverage.best_res_mm2_per_px[b.target_faces] <= world.res_target
+            area = world.coverage.area_m2[b.target_faces]
+            self.imaged_bin = np.bincount(b.face_bin[ok], area[ok], minlength=b.target_area.size)
+            self.imaged_area_m2 = float(self.imaged_bin.sum())
+            self.cum_imaged = np.concatenate([[0.0], np.cumsum(self.imaged_bin)])
+            self.open_bin = (b.target_area > 0) & (
+                self.imaged_bin < FRONTIER_DONE_FRAC * b.target_area)
+        if map_changed or self._pos is None or not np.array_equal(world.pos, self._pos):
+            self._pos = world.pos.copy()
+            self.station, self.offset, self.passage = world.cave.locate(world.pos)
+            self._frontier = self._nearest_open()
 
     def _window(self, lo_m: np.ndarray, hi_m: np.ndarray) -> np.ndarray:
         b = self.bins

@@ -152,6 +152,7 @@ class World:
         self.target_area_m2 = float(self.coverage.area_m2[self.target_mask].sum())
         self.delivered_fraction = 0.0
         self.delivered_area_m2 = 0.0
+        self.map_updates = 0  # coverage updates so far: readers can tell when the map changed
 
         self._rock_closed: list[tuple[int, float]] = []
         self._plans: dict[bytes, tuple] = {}
@@ -397,7 +398,8 @@ class World:
         planned once with bit-identical results. Bounded: the memo is dropped when full."""
         keys = [a.tobytes() + b.tobytes() + f.tobytes()
                 for a, b, f in zip(starts, ends, np.asarray(fuel_kg, np.float64), strict=True)]
-        miss = [j for j, k in enumerate(keys) if k not in self._plans]
+        rows = [self._plans.get(k) for k in keys]
+        miss = [j for j, r in enumerate(rows) if r is None]
         if miss:
             m = np.array(miss)
             new = plan_hops(self.cave, starts[m], ends[m], fuel_kg=fuel_kg[m], robot=self.robot,
@@ -406,11 +408,10 @@ class World:
                 self._plans.clear()
             cols = [getattr(new, f) for f in _PLAN_FIELDS]
             for r, j in enumerate(miss):
-                self._plans[keys[j]] = tuple(c[r] for c in cols)
-        if not keys:
+                rows[j] = self._plans[keys[j]] = tuple(c[r] for c in cols)
+        if not rows:
             return plan_hops(self.cave, starts, ends, robot=self.robot, g=self.g)
-        return HopPlan(*(np.array(col) for col in zip(*(self._plans[k] for k in keys),
-                                                         strict=True)))
+        return HopPlan(*(np.array(col) for col in zip(*rows, strict=True)))
 
     def hops_feasible(self, robots: np.ndarray, targets: np.ndarray) -> np.ndarray:
         """Would a hop of each of `robots` to its row of `targets` be accepted now? The checks
@@ -497,6 +498,7 @@ class World:
         """Panoramas that finished: update the imaged map, queue one data message per robot."""
         res = self.coverage.capture(self.pos[robots], self.heading(robots),
                                     t_s=self.action_start[robots], robot_ids=robots)
+        self.map_updates += 1
         n_bytes = np.round(res.data_bytes).astype(np.int64)
         ids = self.transport.generate(robots + 2, n_bytes, self.t)
         # The map records which robot gave each improved face its new best value.

@@ -13,7 +13,7 @@ from caveswarm.config import Scenario
 from caveswarm.errors import CaveswarmError, ConfigError
 from caveswarm.missions import run_mission
 from caveswarm.policies import BucketBrigade
-from caveswarm.sim.actions import Act, Actions
+from caveswarm.sim.actions import Act, Actions, along_passage
 from caveswarm.sim.run import run_world
 from caveswarm.sim.world import FAILED, World
 
@@ -116,6 +116,47 @@ def test_busy_robots_ignore_new_orders():
     assert not w.free[0]  # the clock stopped when robot 1 finished its hold
     w.step(Actions.none(w.n).set(0, Act.HOLD, duration_s=5.0))
     assert w.busy_until[0] == until
+
+
+def test_memoised_hop_plans_equal_fresh_plans(monkeypatch):
+    """The World's plan memo returns exactly what the planner returns, also across the point
+    where the memo is full and dropped, for repeated and new hops in one call."""
+    from dataclasses import fields
+
+    import caveswarm.sim.world as world_mod
+    from caveswarm.physics.hop import plan_hops
+
+    monkeypatch.setattr(world_mod, "_PLAN_MEMO", 5)
+    w = World(scenario())
+    rng = np.random.default_rng(4)
+    pts = w.rest_points[rng.integers(0, len(w.rest_points), 12)]
+    ends = along_passage(w.cave, pts, rng.uniform(-8.0, 8.0, 12), 0.0, w.robot.radius_m)
+    fuel = np.full(12, w.robot.propellant_kg)
+    for sel in (np.arange(3), np.arange(6), np.array([5, 5, 0, 11, 7, 2, 9])):
+        got = w.plan_hops(pts[sel], ends[sel], fuel[sel])
+        want = plan_hops(w.cave, pts[sel], ends[sel], fuel_kg=fuel[sel], robot=w.robot, g=w.g,
+                         config=w.hop_config)
+        for f in fields(want):
+            np.testing.assert_array_equal(getattr(got, f.name), getattr(want, f.name))
+        assert len(w._plans) <= 7  # bounded: dropped when full, then refilled by one call
+
+
+def test_feasibility_answers_match_what_the_world_does():
+    """hops_feasible says yes exactly for the hops the World then starts."""
+    w = World(scenario())
+    w.step(Actions.none(w.n).set(np.arange(w.n), Act.DESCEND))
+    while not w.free.all():
+        w.step()
+    assert not w.descent_feasible(np.arange(w.n)).any()  # all down already
+    targets = along_passage(w.cave, w.pos, np.linspace(-30.0, 30.0, w.n), 0.0,
+                            w.robot.radius_m)
+    targets[0] = [50.0, 40.0, 0.15]  # off the cave
+    ok = w.hops_feasible(np.arange(w.n), targets)
+    hop = np.flatnonzero(np.isfinite(targets).all(axis=1))
+    events = w.step(Actions.none(w.n).set(hop, Act.HOP, targets[hop]))
+    started = {e.robot for e in events if e.action == "hop" and e.outcome == "started"}
+    assert started == set(np.flatnonzero(ok))
+    assert not ok[0] and ok.any()
 
 
 def test_bad_actions_and_finished_world_raise():
