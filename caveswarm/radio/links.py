@@ -99,25 +99,41 @@ def candidate_pairs(
     Pairs involving a node with ``alive == False`` are left out. Sorted by (i, j) so that the
     output, and any random draws made per pair, do not depend on the KD-tree's internal order.
     """
-    pos = _check_positions(positions_m)
+    pairs, dist, _, _ = _pairs_within(_check_positions(positions_m), max_range_m, alive)
+    return pairs, dist
+
+
+def _pairs_within(
+    pos: np.ndarray, max_range_m: float, alive: np.ndarray | None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """`candidate_pairs` on checked positions, plus the pairs' end points a = pos[i], b = pos[j]
+    (the link models' occlusion queries reuse them)."""
     n = pos.shape[0]
+    idx = None  # None: every node takes part, a tree index is a node index
     if alive is not None:
         alive = np.asarray(alive, dtype=bool)
-        idx = np.flatnonzero(alive)
-    else:
-        idx = np.arange(n)
-    if idx.size < 2:
-        return np.zeros((0, 2), np.int64), np.zeros(0)
-    sub = pos[idx]
+        if not (alive.shape == (n,) and alive.all()):
+            idx = np.flatnonzero(alive)
+    sub = pos if idx is None else pos[idx]
+    if sub.shape[0] < 2:
+        return _no_pairs()
     pairs = cKDTree(sub).query_pairs(max_range_m, output_type="ndarray").astype(np.int64)
     if pairs.size == 0:
-        return np.zeros((0, 2), np.int64), np.zeros(0)
+        return _no_pairs()
+    if idx is not None:
+        pairs = idx[pairs]
     # query_pairs gives i < j; idx is increasing, so that survives the mapping. Sort on one
     # integer key (np.lexsort on two columns is 40 times slower at 30k pairs).
-    key = np.sort(idx[pairs[:, 0]] * n + idx[pairs[:, 1]])
-    pairs = np.column_stack([key // n, key % n])
-    dist = np.linalg.norm(pos[pairs[:, 1]] - pos[pairs[:, 0]], axis=1)
-    return pairs, dist
+    i, j = np.divmod(np.sort(pairs[:, 0] * n + pairs[:, 1]), n)
+    a, b = pos[i], pos[j]
+    d = b - a
+    # exactly what np.linalg.norm(d, axis=1) computes, without its dispatch overhead
+    dist = np.sqrt(np.add.reduce(d * d, axis=1))
+    return np.stack([i, j], axis=1), dist, a, b
+
+
+def _no_pairs() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    return np.zeros((0, 2), np.int64), np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3))
 
 
 def _empty_links(n: int) -> Links:
@@ -145,11 +161,11 @@ def disk_los(
         raise ConfigError("radio.rate_bps", rate_bps, "must be a positive finite bit rate")
     pos = _check_positions(positions_m)
     n = pos.shape[0]
-    pairs, dist = candidate_pairs(pos, range_m, alive)
+    pairs, dist, a, b = _pairs_within(pos, range_m, alive)
     if pairs.shape[0] == 0:
         return _empty_links(n)
     if cave is not None:
-        blocked = np.asarray(cave.occluded(pos[pairs[:, 0]], pos[pairs[:, 1]]), dtype=bool)
+        blocked = np.asarray(cave.occluded(a, b), dtype=bool)
         keep = ~blocked
         pairs, dist = pairs[keep], dist[keep]
     m = pairs.shape[0]
@@ -281,10 +297,9 @@ def log_distance(
     p = params if params is not None else LogDistanceParams()
     pos = _check_positions(positions_m)
     n = pos.shape[0]
-    pairs, dist = candidate_pairs(pos, p.max_range_m, alive)
+    pairs, dist, a, b = _pairs_within(pos, p.max_range_m, alive)
     if pairs.shape[0] == 0:
         return _empty_links(n)
-    a, b = pos[pairs[:, 0]], pos[pairs[:, 1]]
     if cave is not None:
         los = ~np.asarray(cave.occluded(a, b), dtype=bool)
     else:

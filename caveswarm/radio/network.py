@@ -27,6 +27,9 @@ ROUTE_METRICS = ("hops", "quality")
 # Added to each link's -ln(quality) so that, among routes of equal quality, the one with fewer
 # hops wins (and so that perfect links, -ln 1 = 0, are still stored as edges).
 HOP_TIEBREAK = 1e-9
+# Up to this many links `adjacency` builds its CSR matrix directly (measured crossover with
+# scipy's COO -> CSR conversion: about 2000 links).
+_DIRECT_CSR_MAX_LINKS = 1024
 
 
 def adjacency(links: Links, weight: str = "hops") -> csr_matrix:
@@ -45,9 +48,22 @@ def adjacency(links: Links, weight: str = "hops") -> csr_matrix:
         raise ConfigError("radio.route_metric", weight, "must be 'hops', 'quality' or 'distance'")
     i, j = links.pairs[:, 0], links.pairs[:, 1]
     n = links.n_nodes
-    return csr_matrix(
-        (np.concatenate([w, w]), (np.concatenate([i, j]), np.concatenate([j, i]))), shape=(n, n)
-    )
+    rows, cols, data = np.concatenate([i, j]), np.concatenate([j, i]), np.concatenate([w, w])
+    if links.n_links > _DIRECT_CSR_MAX_LINKS:
+        return csr_matrix((data, (rows, cols)), shape=(n, n))
+    # The canonical CSR (rows in order, columns sorted within a row) built directly: the same
+    # matrix as the COO -> CSR conversion above, at half its cost on a team's graph (whose
+    # fixed overheads it skips; its counting sort wins on large graphs). Repeated entries (a
+    # pair listed twice, a self-link) are summed by that conversion, so they take it; keys
+    # are unique otherwise, and any sort gives the one order.
+    key = rows.astype(np.int64, copy=False) * n + cols
+    order = np.argsort(key)
+    key = key[order]
+    if key.size > 1 and (key[1:] == key[:-1]).any():
+        return csr_matrix((data, (rows, cols)), shape=(n, n))
+    indptr = np.zeros(n + 1, np.int64)
+    np.cumsum(np.bincount(rows, minlength=n), out=indptr[1:])
+    return csr_matrix((data[order], cols[order], indptr), shape=(n, n))
 
 
 @dataclass(frozen=True)
@@ -317,7 +333,12 @@ class Transport:
         self.generated_bytes = 0
         self.dropped_bytes = dict.fromkeys(DROP_REASONS, 0)
         self.delivered_bytes = 0
-        self._delivered: list[tuple[np.ndarray, ...]] = []
+        # Delivered rows, as columns with spare room at the end (doubled when full) so that
+        # recording and reading them costs the new rows only, not the whole history:
+        # (msg_id, src, dst, bytes) int64 and (created_s, delivered_s) float64.
+        self._delivered_int = np.zeros((4, 0), np.int64)
+        self._delivered_s = np.zeros((2, 0), np.float64)
+        self._n_delivered = 0
 
     # ---- bookkeeping -----------------------------------------------------------------------
     def buffered(self) -> np.ndarray:
@@ -346,30 +367,59 @@ class Transport:
 
     def delivered(self) -> dict[str, np.ndarray]:
         """Every delivered chunk: msg_id, src, dst, bytes, created_s, delivered_s (arrays)."""
-        names = ("msg_id", "src", "dst", "bytes", "created_s", "delivered_s")
-        if not self._delivered:
-            return {k: np.zeros(0, np.float64 if k.endswith("_s") else np.int64) for k in names}
-        cols = [np.concatenate(c) for c in zip(*self._delivered, strict=True)]
-        self._delivered = [tuple(cols)]
-        return dict(zip(names, cols, strict=True))
+        # views of the rows recorded so far; a recorded row is never written again
+        n = self._n_delivered
+        i, s = self._delivered_int, self._delivered_s
+        return {
+            "msg_id": i[0, :n],
+            "src": i[1, :n],
+            "dst": i[2, :n],
+            "bytes": i[3, :n],
+            "created_s": s[0, :n],
+            "delivered_s": s[1, :n],
+        }
 
     def _record(self, rows: np.ndarray, n_bytes: np.ndarray, t_s: float) -> None:
         if rows.size:
-            self._delivered.append(
-                (
-                    self._id[rows],
-                    self._src[rows],
-                    self._dst[rows],
-                    n_bytes.astype(np.int64),
-                    self._created[rows],
-                    np.full(rows.size, float(t_s)),
-                )
+            self._log_delivered(
+                self._id[rows], self._src[rows], self._dst[rows], n_bytes, self._created[rows], t_s
             )
             self.delivered_bytes += int(n_bytes.sum())
 
-    def _keep(self, mask: np.ndarray) -> None:
-        for name in ("_id", "_src", "_dst", "_holder", "_bytes", "_created"):
-            setattr(self, name, getattr(self, name)[mask])
+    def _log_delivered(
+        self,
+        ids: np.ndarray,
+        src: np.ndarray,
+        dst: np.ndarray,
+        n_bytes: np.ndarray,
+        created: np.ndarray | float,
+        t_s: float,
+    ) -> None:
+        """Append delivered rows: msg_id, src, dst, bytes (k,), created (k,) or one time, t_s."""
+        start = self._n_delivered
+        end = start + n_bytes.shape[0]
+        if end > self._delivered_int.shape[1]:
+            room = max(2 * end, 64)
+            grown_i, grown_s = np.zeros((4, room), np.int64), np.zeros((2, room))
+            grown_i[:, :start] = self._delivered_int[:, :start]
+            grown_s[:, :start] = self._delivered_s[:, :start]
+            self._delivered_int, self._delivered_s = grown_i, grown_s
+        self._delivered_int[0, start:end] = ids
+        self._delivered_int[1, start:end] = src
+        self._delivered_int[2, start:end] = dst
+        self._delivered_int[3, start:end] = n_bytes
+        self._delivered_s[0, start:end] = created
+        self._delivered_s[1, start:end] = t_s
+        self._n_delivered = end
+
+    def _keep(self, sel: np.ndarray) -> None:
+        """Keep the chunks selected by a mask or an index array (in that order)."""
+        self._id = self._id[sel]
+        self._src = self._src[sel]
+        self._dst = self._dst[sel]
+        self._holder = self._holder[sel]
+        self._bytes = self._bytes[sel]
+        self._created = self._created[sel]
 
     def _append(
         self,
@@ -444,25 +494,10 @@ class Transport:
         live = ok & ~here & (nb > 0)
         if here.any():
             self.delivered_bytes += int(nb[here].sum())
-            self._delivered.append(
-                (
-                    ids[here],
-                    src[here],
-                    dst_a[here],
-                    nb[here],
-                    np.full(here.sum(), float(t_s)),
-                    np.full(here.sum(), float(t_s)),
-                )
-            )
+            self._log_delivered(ids[here], src[here], dst_a[here], nb[here], float(t_s), float(t_s))
         if live.any():
-            self._append(
-                ids[live],
-                src[live],
-                dst_a[live],
-                src[live],
-                nb[live],
-                np.full(live.sum(), float(t_s)),
-            )
+            created = np.full(live.sum(), float(t_s))
+            self._append(ids[live], src[live], dst_a[live], src[live], nb[live], created)
         return ids
 
     def fail(self, nodes: int | np.ndarray) -> None:
@@ -488,37 +523,28 @@ class Transport:
         if not (dt_s >= 0):
             raise ConfigError("radio.dt_s", dt_s, "must be >= 0 s")
         depth = routes.hops
-        if (depth[~self.alive] >= 0).any():
+        if not self.alive.all() and (depth[~self.alive] >= 0).any():
             raise ConfigError(
                 "radio.routes",
                 "through failed nodes",
                 "build links with alive=transport.alive after a failure",
             )
-        if self._bytes.size == 0 or dt_s == 0:
+        if self._bytes.size == 0 or dt_s == 0 or int(depth.max()) <= 0:
             return
         parent = routes.next_hop
         t_end = float(t_s + dt_s)
-        # budget[c]: bytes the tree link (c, parent[c]) may still carry this interval
-        budget = np.zeros(n, np.int64)
-        if links.n_links:
-            a, b = links.pairs[:, 0], links.pairs[:, 1]
-            cap = np.floor(links.goodput_bps * (dt_s / 8.0)).astype(np.int64)
-            m = parent[a] == b
-            budget[a[m]] = cap[m]
-            m = parent[b] == a
-            budget[b[m]] = cap[m]
+        budget = _tree_budgets(links, parent, dt_s)
         free = self.capacity_bytes - self.buffered()
-        if int(depth.max()) <= 0:
-            return
         ctx = _StepContext(depth, parent, None, budget, free, t_end)
-        if (self._dst != self.base).any():
+        downlink = self._dst != self.base
+        if downlink.any():
             par_self = np.where(parent >= 0, parent, np.arange(n))
             lift = [par_self]
             while (1 << len(lift)) <= int(depth.max()):
                 lift.append(lift[-1][lift[-1]])
             ctx.lift = lift
             # downlink first: commands are small and urgent
-            rows = np.flatnonzero(self._dst != self.base)
+            rows = np.flatnonzero(downlink)
             while rows.size:
                 rows = self._downlink_wave(rows, ctx)
         # Waves: first every node sends what it already holds (a relay's queue is served in
@@ -588,64 +614,72 @@ class Transport:
             return rows
         dst = self._dst[rows]
         nxt = _ancestors(ctx.lift, dst, ctx.depth[dst] - ctx.depth[self._holder[rows]] - 1)
-        return self._move(rows, nxt, nxt, nxt == dst, ctx)
+        return self._move(rows, nxt, nxt, ctx, from_link=False)
 
     def _uplink_wave(self, rows: np.ndarray, ctx: _StepContext) -> np.ndarray:
         holder = self._holder[rows]
-        up = ctx.depth[holder] >= 1
-        down = self._dst[rows] != self.base
+        # only links with budget left can move anything
+        up = (ctx.depth[holder] >= 1) & (ctx.budget[holder] > 0)
+        dst = self._dst[rows]
+        down = dst != self.base
         if down.any():
             # downlink data off its destination's branch climbs until it is on it; data for an
             # unreachable destination waits where it is
             dr = rows[down]
-            up[down] &= (ctx.depth[self._dst[dr]] >= 0) & ~self._on_path_to_dst(dr, ctx)
-        rows, holder = rows[up], holder[up]
-        # only links with budget left can move anything
-        live = ctx.budget[holder] > 0
-        rows, holder = rows[live], holder[live]
-        if rows.size == 0:
-            return rows
-        nxt = ctx.parent[holder]
-        return self._move(rows, nxt, holder, nxt == self._dst[rows], ctx)
+            up[down] &= (ctx.depth[dst[down]] >= 0) & ~self._on_path_to_dst(dr, ctx)
+        sel = np.flatnonzero(up)
+        if sel.size == 0:
+            return sel
+        holder = holder[sel]
+        return self._move(rows[sel], ctx.parent[holder], holder, ctx, from_link=True)
 
     def _move(
         self,
         rows: np.ndarray,
         nxt: np.ndarray,
         link: np.ndarray,
-        final: np.ndarray,
         ctx: _StepContext,
+        from_link: bool,
     ) -> np.ndarray:
         """Send rows' bytes to nxt over `link` (child index), oldest first, within budgets.
 
-        Returns the rows that arrived at a relay (not their destination) and may move on.
+        ``from_link``: the holder is the link's child (uplink), so the sender's freed buffer
+        equals the link's spent budget. Returns the rows that arrived at a relay (not their
+        destination) and may move on.
         """
         budget, free = ctx.budget, ctx.free
         order = np.lexsort((self._id[rows], self._created[rows], link))
-        rows, nxt, link, final = rows[order], nxt[order], link[order], final[order]
+        rows, nxt, link = rows[order], nxt[order], link[order]
+        final = nxt == self._dst[rows]
         b = self._bytes[rows]
-        k = rows.size
-        send = _fifo_fill(link, b, budget[link], k)
-        into_buffer = ~final & (send > 0)
-        if into_buffer.any():
+        send = _fifo_fill(link, b, budget[link])
+        # A receiver can be offered more than it can hold only if the whole offer exceeds the
+        # smallest free buffer: the exact per-receiver test runs only then.
+        if int(send.sum()) > int(free.min()):
+            into_buffer = ~final & (send > 0)
             want = np.bincount(nxt[into_buffer], weights=send[into_buffer], minlength=self.n_nodes)
             if (want > free).any():
                 # receivers too full for all that is offered: oldest first per receiver
                 sub = np.flatnonzero(into_buffer)
                 o2 = sub[np.lexsort((self._id[rows[sub]], self._created[rows[sub]], nxt[sub]))]
-                send[o2] = _fifo_fill(nxt[o2], send[o2], free[nxt[o2]], o2.size)
+                send[o2] = _fifo_fill(nxt[o2], send[o2], free[nxt[o2]])
         moved = send > 0
         if not moved.any():
             return np.zeros(0, np.int64)
         n = self.n_nodes
-        budget -= np.bincount(link, weights=send, minlength=n).astype(np.int64)
-        recv = ~final & moved
-        free -= np.bincount(nxt[recv], weights=send[recv], minlength=n).astype(np.int64)
-        free += np.bincount(self._holder[rows], weights=send, minlength=n).astype(np.int64)
+        spent = np.bincount(link, weights=send, minlength=n).astype(np.int64)
+        budget -= spent
+        # bytes into relays' buffers (adding 0 for the rest leaves every sum exact)
+        free -= np.bincount(nxt, weights=np.where(final, 0, send), minlength=n).astype(np.int64)
+        if from_link:
+            free += spent
+        else:
+            free += np.bincount(self._holder[rows], weights=send, minlength=n).astype(np.int64)
         delivered = final & moved
         if delivered.any():
             self._record(rows[delivered], send[delivered], ctx.t_end)
             self._bytes[rows[delivered]] -= send[delivered]
+        recv = ~final & moved
         whole = recv & (send == b)
         self._holder[rows[whole]] = nxt[whole]
         arrived = rows[whole]
@@ -661,25 +695,50 @@ class Transport:
         return arrived
 
     def _compact(self) -> None:
-        """Drop empty chunks and merge chunks of one message at one node."""
-        self._keep(self._bytes > 0)
+        """Drop empty chunks and merge chunks of one message at one node.
+
+        After a merge the chunks are in (message, holder) order, as `np.unique` would leave
+        them; this does its work (a stable sort of the keys) without its overheads.
+        """
+        keep = self._bytes > 0
+        if not keep.all():
+            self._keep(keep)
         if self._id.size < 2:
             return
         key = self._id * self.n_nodes + self._holder
-        uniq, first, inv = np.unique(key, return_index=True, return_inverse=True)
-        if uniq.size == key.size:
+        order = np.argsort(key, kind="stable")
+        key = key[order]
+        first = np.empty(key.size, bool)
+        first[0] = True
+        np.not_equal(key[1:], key[:-1], out=first[1:])
+        if first.all():
             return
-        total = np.bincount(inv, weights=self._bytes).astype(np.int64)
-        self._keep(first)
+        total = np.bincount(np.cumsum(first) - 1, weights=self._bytes[order]).astype(np.int64)
+        self._keep(order[first])
         self._bytes = total
 
 
-def _fifo_fill(group: np.ndarray, b: np.ndarray, cap: np.ndarray, k: int) -> np.ndarray:
-    """Bytes of each item that fit, filling each group's `cap` in order (rows sorted by group)."""
-    if k == 0:
+def _tree_budgets(links: Links, parent: np.ndarray, dt_s: float) -> np.ndarray:
+    """budget[c]: bytes the tree link (c, parent[c]) may carry in dt_s (0 off the tree) (N,)."""
+    budget = np.zeros(parent.shape[0], np.int64)
+    if links.n_links:
+        a, b = links.pairs[:, 0], links.pairs[:, 1]
+        cap = np.floor(links.goodput_bps * (dt_s / 8.0)).astype(np.int64)
+        m = parent[a] == b
+        budget[a[m]] = cap[m]
+        m = parent[b] == a
+        budget[b[m]] = cap[m]
+    return budget
+
+
+def _fifo_fill(group: np.ndarray, b: np.ndarray, cap: np.ndarray) -> np.ndarray:
+    """Bytes of each item that fit, filling each group's `cap` in order (rows sorted by group).
+
+    Integer bytes, so any grouping of the sums is exact: the bytes ahead of an item are the
+    running total before it minus the running total before its group's first item.
+    """
+    if b.size == 0:
         return np.zeros(0, np.int64)
-    cs = np.cumsum(b)
-    first = np.r_[True, group[1:] != group[:-1]]
-    start = np.maximum.accumulate(np.where(first, np.arange(k), 0))
-    ahead = cs - b - (cs[start] - b[start])
-    return np.clip(cap - ahead, 0, b).astype(np.int64)
+    before = np.cumsum(b) - b
+    start = np.searchsorted(group, group)  # first row of each item's group
+    return np.minimum(np.maximum(cap - (before - before[start]), 0), b)
