@@ -6,6 +6,7 @@ in metres in the cave frame (origin at the foot of the skylight, z up).
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
 from dataclasses import dataclass, field
@@ -30,6 +31,8 @@ _UP = np.array([0.0123, 0.0371, 0.99923])
 _UP /= np.linalg.norm(_UP)
 # Centreline graph nodes are this far apart (metres); the passages keep the full resolution.
 GRAPH_STEP_M = 5.0
+# Points per block of a `clearance` query: bounds the temporaries of the big-face test.
+_CLEARANCE_BLOCK = 4096
 
 
 @dataclass(eq=False)
@@ -98,10 +101,13 @@ class Cave:
     def _surface(self) -> dict[str, np.ndarray | cKDTree | float]:
         """Search structures for exact nearest-surface queries.
 
-        The faces around the nearest vertex give an upper bound d0 on the distance; the closest
-        point then lies on a face whose centroid is within d0 plus that face's circumradius.
+        Any upper bound d0 on the distance (the nearest vertex's, the faces around it, or the
+        cap of a capped query) bounds the search: the closest point lies on a face whose
+        centroid is within d0 plus that face's circumradius.
         Small faces are found with a KD-tree over their centroids; the few large ones (end
-        caps, the shaft's lid, slivers of the unions) by a bounding-sphere test.
+        caps, the shaft's lid, slivers of the unions) by a bounding-sphere test. Each face's
+        plane (unit normal, offset; zero for degenerate faces) gives a cheap lower bound on
+        the distance to it, which culls most candidates before the exact test.
         """
         tri = self.mesh.triangles
         centroid = tri.mean(axis=1)
@@ -113,11 +119,15 @@ class Cave:
         faces = self.mesh.faces
         order = np.argsort(faces.ravel(), kind="stable")
         counts = np.bincount(faces.ravel(), minlength=len(self.mesh.vertices))
+        normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        length = np.linalg.norm(normal, axis=1, keepdims=True)
+        normal = np.divide(normal, length, out=np.zeros_like(normal), where=length > 0.0)
         return {"vertices": cKDTree(self.mesh.vertices),
                 "inc_start": np.concatenate([[0], np.cumsum(counts)]), "inc": order // 3,
                 "centroids": cKDTree(centroid[idx_small]), "small": idx_small,
                 "r_small": float(radius[idx_small].max(initial=0.0)),
-                "big": np.flatnonzero(~small), "c_big": centroid[~small], "r_big": radius[~small]}
+                "big": np.flatnonzero(~small), "c_big": centroid[~small], "r_big": radius[~small],
+                "normal": normal, "offset": np.einsum("ij,ij->i", normal, tri[:, 0])}
 
     @cached_property
     def centerline(self) -> nx.Graph:
@@ -173,38 +183,50 @@ class Cave:
         """True where points lie in the free space (N,): the first surface hit along a ray is
         seen from inside (outward normals face along the ray)."""
         pts = np.asarray(points, np.float64).reshape(-1, 3)
-        d = np.broadcast_to(_UP, pts.shape)
-        dist, face = self.rays.first_hit(pts, d)
+        _, face = self.rays.first_hit(pts, _rows(_UP, len(pts)))
+        return self._seen_from_inside(face)
+
+    def _seen_from_inside(self, face: np.ndarray) -> np.ndarray:
+        """`contains` from the faces its _UP rays hit (-1: none, so outside)."""
         hit = face >= 0
-        out = np.zeros(len(pts), dtype=bool)
+        out = np.zeros(len(face), dtype=bool)
         out[hit] = self.face_normals[face[hit]] @ _UP > 0.0
         return out
+
+    @cached_property
+    def _sample_frames(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Station (S,), tangent (S,3) and normal (S,3) of every passage sample, in the order
+        of `_samples`, so `locate` needs no loop over passages."""
+        return (np.concatenate([p.station_m for p in self.passages]),
+                np.concatenate([p.tangent for p in self.passages]),
+                np.concatenate([p.normal for p in self.passages]))
 
     def locate(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Nearest passage, station (m) along it and signed lateral offset (m, left positive)."""
         pts = np.asarray(points, np.float64).reshape(-1, 3)
-        spts, pid, idx, tree = self._samples
+        spts, pid, _, tree = self._samples
+        station_m, tangent, normal = self._sample_frames
         _, k = tree.query(pts[:, :2])
-        station = np.empty(len(pts))
-        offset = np.empty(len(pts))
-        for p_id, p in enumerate(self.passages):
-            sel = pid[k] == p_id
-            if not sel.any():
-                continue
-            i = idx[k[sel]]
-            rel = pts[sel] - p.points[i]
-            station[sel] = p.station_m[i] + np.einsum("ij,ij->i", rel, p.tangent[i])
-            offset[sel] = np.einsum("ij,ij->i", rel, p.normal[i])
+        rel = pts - spts[k]
+        station = station_m[k] + np.einsum("ij,ij->i", rel, tangent[k])
+        offset = np.einsum("ij,ij->i", rel, normal[k])
         return station, offset, pid[k]
 
     def _vertical(self, xy: np.ndarray, sign: float) -> np.ndarray:
+        """Height of the first surface straight below (sign -1) or above (+1) plan points, cast
+        from the nearest centreline sample's height; NaN where that origin is not in the cave
+        or the ray escapes. The `contains` ray and the vertical one go in a single cast."""
         xy = np.asarray(xy, np.float64).reshape(-1, 2)
+        n = len(xy)
         spts, _, _, tree = self._samples
         _, k = tree.query(xy)
         origin = np.concatenate([xy, spts[k, 2:3]], axis=1)
-        inside = self.contains(origin)
-        d = np.tile([0.0, 0.0, sign], (len(xy), 1))
-        dist, _ = self.rays.first_hit(origin, d)
+        dirs = np.empty((2 * n, 3))
+        dirs[:n] = _UP
+        dirs[n:] = (0.0, 0.0, sign)
+        dist, face = self.rays.first_hit(np.concatenate([origin, origin]), dirs)
+        inside = self._seen_from_inside(face[:n])
+        dist = dist[n:]
         z = origin[:, 2] + sign * dist
         z[~inside | ~np.isfinite(dist)] = np.nan
         return z
@@ -229,29 +251,58 @@ class Cave:
         pts = np.asarray(points, np.float64).reshape(-1, 3)
         cap = None if upto is None else np.broadcast_to(np.asarray(upto, np.float64),
                                                         (len(pts),))
-        s = self._surface
-        tri = self.mesh.triangles
-        out = np.empty(len(pts))
-        for lo in range(0, len(pts), 4096):
-            p = pts[lo : lo + 4096]
-            _, v = s["vertices"].query(p)
-            d0 = self._incident_distance(p, v)
-            if cap is not None:
-                d0 = np.minimum(d0, cap[lo : lo + 4096])
-            lists = s["centroids"].query_ball_point(p, d0 + s["r_small"] + 1e-9)
-            counts = np.fromiter((len(x) for x in lists), np.int64, len(lists))
-            owner = np.repeat(np.arange(len(p)), counts)
-            cand = s["small"][np.concatenate([np.asarray(x, np.int64) for x in lists])] \
-                if counts.sum() else np.zeros(0, np.int64)
-            if s["big"].size:
-                gap = np.linalg.norm(p[:, None, :] - s["c_big"][None], axis=2) - s["r_big"]
-                bi, bj = np.nonzero(gap <= d0[:, None] + 1e-9)
-                owner = np.concatenate([owner, bi])
-                cand = np.concatenate([cand, s["big"][bj]])
-            best = d0 ** 2
-            np.minimum.at(best, owner, _point_triangle_dist2(p[owner], tri[cand]))
-            out[lo : lo + 4096] = np.sqrt(best)
+        if len(pts) <= _CLEARANCE_BLOCK:  # the usual case: a handful of points
+            out = self._distance(pts, cap)
+        else:
+            out = np.empty(len(pts))
+            for lo in range(0, len(pts), _CLEARANCE_BLOCK):
+                sl = slice(lo, lo + _CLEARANCE_BLOCK)
+                out[sl] = self._distance(pts[sl], None if cap is None else cap[sl])
         return np.where(self.contains(pts), out, -out)
+
+    def _distance(self, p: np.ndarray, cap: np.ndarray | None) -> np.ndarray:
+        """Unsigned distance to the surface, capped at `cap` (see `clearance` and `_surface`).
+
+        The search ball has radius b + r_small around each point, b an upper bound on the
+        distance: the cap or the nearest vertex's distance, whichever is smaller; without a cap
+        the exact distance to the faces around that vertex. Any such b gives the same answer,
+        min(cap, nearest candidate), since every face within b of the point is a candidate;
+        the plane test then drops candidates that cannot be the nearest.
+        """
+        s = self._surface
+        dv, v = s["vertices"].query(p)
+        if cap is None:  # tighten: a search ball of the vertex distance can be large
+            bound = self._incident_distance(p, v)
+            best = np.full(len(p), np.inf)
+            reach = bound
+        else:  # the cap is mostly the tighter bound; tightening would cost a second pass
+            bound = np.minimum(dv, cap)
+            best = cap ** 2
+            reach = np.minimum(dv, np.abs(cap))  # the answer is at most this
+        lists = s["centroids"].query_ball_point(p, bound + s["r_small"] + 1e-9)
+        counts = np.fromiter(map(len, lists), np.int64, len(lists))
+        owner = np.repeat(np.arange(len(p)), counts)
+        cand = s["small"][np.fromiter(itertools.chain.from_iterable(lists), np.int64,
+                                      owner.size)]
+        if s["big"].size:
+            diff = p[:, None, :] - s["c_big"][None]
+            # = np.linalg.norm(diff, axis=2) - r_big, minus the dispatch cost.
+            gap = np.sqrt(np.add.reduce(diff * diff, axis=2)) - s["r_big"]
+            bi, bj = np.nonzero(gap <= bound[:, None] + 1e-9)
+            owner = np.concatenate([owner, bi])
+            cand = np.concatenate([cand, s["big"][bj]])
+        if owner.size:
+            # No face is nearer than its plane: a face whose plane lies beyond `reach` cannot
+            # change the answer. The slack (1e-9 m, relative far from the origin) covers the
+            # rounding of both distances, so dropping it leaves the result bitwise the same.
+            plane = np.abs(np.einsum("ij,ij->i", s["normal"][cand], p[owner]) - s["offset"][cand])
+            slack = 1e-9 * (1.0 + np.abs(p).max(axis=1))
+            keep = plane <= (reach + slack)[owner]
+            owner, cand = owner[keep], cand[keep]
+        if owner.size:  # (else no face lies within reach: the cap is the answer)
+            tri = self.mesh.triangles[cand]
+            np.minimum.at(best, owner, _point_triangle_dist2(p[owner], tri))
+        return np.sqrt(best)
 
     def _incident_distance(self, p: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Exact distance from each point to the faces around its nearest vertex: an upper
@@ -283,13 +334,22 @@ class Cave:
         if not 0 <= passage < len(self.passages):
             raise ConfigError("passage", passage, f"must be in [0, {len(self.passages) - 1}]")
         p = self.passages[passage]
+        floor_x, floor_y = self._floor_xy[passage]
         s = np.atleast_1d(np.asarray(station_m, np.float64))
-        off = np.broadcast_to(np.asarray(offset_m, np.float64), s.shape)
-        x = np.interp(s, p.station_m, p.floor[:, 0])
-        y = np.interp(s, p.station_m, p.floor[:, 1])
-        i = np.clip(np.searchsorted(p.station_m, s), 0, len(p.station_m) - 1)
-        xy = np.stack([x, y], axis=1) + off[:, None] * p.normal[i, :2]
+        off = np.asarray(offset_m, np.float64)
+        off = np.full(s.shape, off) if off.ndim == 0 else np.broadcast_to(off, s.shape)
+        x = np.interp(s, p.station_m, floor_x)
+        y = np.interp(s, p.station_m, floor_y)
+        i = np.minimum(np.searchsorted(p.station_m, s), len(p.station_m) - 1)
+        # = np.stack([x, y], axis=1), minus its dispatch cost.
+        xy = np.concatenate([x[:, None], y[:, None]], axis=1) + off[:, None] * p.normal[i, :2]
         return np.concatenate([xy, self.floor_z(xy)[:, None]], axis=1)
+
+    @cached_property
+    def _floor_xy(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Contiguous floor x and y of each passage: np.interp would copy the strided columns."""
+        return [(np.ascontiguousarray(p.floor[:, 0]), np.ascontiguousarray(p.floor[:, 1]))
+                for p in self.passages]
 
     # -- summary ----------------------------------------------------------------------------
     def summary(self) -> dict[str, float]:
@@ -385,6 +445,11 @@ def load_cave(path: str | os.PathLike, ray_backend: str = "auto") -> Cave:
     cave.base0 = np.asarray(meta["base0"], np.float64)
     cave.base1 = np.asarray(meta["base1"], np.float64)
     return cave
+
+
+def _rows(v: np.ndarray, n: int) -> np.ndarray:
+    """The vector v repeated as n rows (n, len(v)): cheaper than np.broadcast_to for small n."""
+    return np.repeat(v[None, :], n, axis=0)
 
 
 def _point_triangle_dist2(p: np.ndarray, tri: np.ndarray) -> np.ndarray:

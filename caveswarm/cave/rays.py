@@ -7,6 +7,7 @@ backend is chosen here, once, and a fallback always raises a `BackendWarning`.
 
 from __future__ import annotations
 
+import math
 import warnings
 
 import numpy as np
@@ -70,35 +71,57 @@ class RayCaster:
         """Distance to and index of the first face hit along unit `directions` (inf, -1: none)."""
         origins = np.asarray(origins, np.float64).reshape(-1, 3)
         directions = np.asarray(directions, np.float64).reshape(-1, 3)
+        if self.backend != "embree":
+            return self._first_hit_trimesh(origins, directions, max_dist_m)
+        n = origins.shape[0]
+        far = _tfar(max_dist_m, n)
+        if n <= _CHUNK:  # the usual case: one embree call, no output buffers to fill
+            return self._first_hit_embree(origins, directions, far)
+        dist = np.empty(n)
+        face = np.empty(n, np.int64)
+        for sl in _chunks(n):
+            # A single direction row serves every ray of the chunk (embree broadcasts it).
+            d = directions if len(directions) == 1 else directions[sl]
+            dist[sl], face[sl] = self._first_hit_embree(origins[sl], d, far[sl])
+        return dist, face
+
+    def _first_hit_embree(
+        self, origins: np.ndarray, directions: np.ndarray, far: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """`first_hit` in one embree call (far: its float32 limits, from `_tfar`)."""
+        res = self._scene.run(
+            (origins - self._shift).astype(np.float32),
+            np.ascontiguousarray(directions, np.float32),
+            dists=far,
+            output=1,
+        )
+        face = res["primID"].astype(np.int64)
+        miss = face < 0
+        dist = res["tfar"].astype(np.float64)
+        dist[miss], face[miss] = np.inf, -1
+        return dist, face
+
+    def _first_hit_trimesh(
+        self, origins: np.ndarray, directions: np.ndarray, max_dist_m: float | np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         n = origins.shape[0]
         limit = np.broadcast_to(np.asarray(max_dist_m, np.float64), (n,))
         dist = np.full(n, np.inf)
         face = np.full(n, -1, np.int64)
-        if self.backend == "embree":
-            for lo in range(0, n, _CHUNK):
-                sl = slice(lo, lo + _CHUNK)
-                o = np.ascontiguousarray(origins[sl] - self._shift, np.float32)
-                d = np.ascontiguousarray(directions[sl], np.float32)
-                far = np.where(np.isfinite(limit[sl]), limit[sl], 1e30).astype(np.float32)
-                res = self._scene.run(o, d, dists=far, output=1)
-                hit = res["primID"] >= 0
-                dist[sl] = np.where(hit, res["tfar"], np.inf)
-                face[sl] = np.where(hit, res["primID"], -1)
-        else:
-            locs, ray_idx, tri_idx = self._tri.intersects_location(
-                origins, directions, multiple_hits=True
-            )
-            if len(ray_idx):
-                t = np.einsum("ij,ij->i", locs - origins[ray_idx], directions[ray_idx])
-                order = np.lexsort((t, ray_idx))
-                ray_idx, tri_idx, t = ray_idx[order], tri_idx[order], t[order]
-                ok = t > 0
-                ray_idx, tri_idx, t = ray_idx[ok], tri_idx[ok], t[ok]
-                first = np.unique(ray_idx, return_index=True)[1]
-                dist[ray_idx[first]] = t[first]
-                face[ray_idx[first]] = tri_idx[first]
-            miss = dist > limit
-            dist[miss], face[miss] = np.inf, -1
+        locs, ray_idx, tri_idx = self._tri.intersects_location(
+            origins, directions, multiple_hits=True
+        )
+        if len(ray_idx):
+            t = np.einsum("ij,ij->i", locs - origins[ray_idx], directions[ray_idx])
+            order = np.lexsort((t, ray_idx))
+            ray_idx, tri_idx, t = ray_idx[order], tri_idx[order], t[order]
+            ok = t > 0
+            ray_idx, tri_idx, t = ray_idx[ok], tri_idx[ok], t[ok]
+            first = np.unique(ray_idx, return_index=True)[1]
+            dist[ray_idx[first]] = t[first]
+            face[ray_idx[first]] = tri_idx[first]
+        miss = dist > limit
+        dist[miss], face[miss] = np.inf, -1
         return dist, face
 
     def occluded(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -106,26 +129,45 @@ class RayCaster:
         a = np.asarray(a, np.float64).reshape(-1, 3)
         b = np.asarray(b, np.float64).reshape(-1, 3)
         d = b - a
-        length = np.linalg.norm(d, axis=1)
+        # = np.linalg.norm(d, axis=1), which computes exactly this, minus its dispatch cost.
+        length = np.sqrt(np.add.reduce(d * d, axis=1))
         live = length > 2.0 * EPS_M
         out = np.zeros(a.shape[0], dtype=bool)
-        if not live.any():
-            return out
-        idx = np.flatnonzero(live)
-        u = d[idx] / length[idx, None]
-        o = a[idx] + EPS_M * u
-        far = length[idx] - 2.0 * EPS_M
-        if self.backend == "embree":
-            for lo in range(0, idx.size, _CHUNK):
-                sl = slice(lo, lo + _CHUNK)
-                res = self._scene.run(
-                    np.ascontiguousarray(o[sl] - self._shift, np.float32),
-                    np.ascontiguousarray(u[sl], np.float32),
-                    dists=far[sl].astype(np.float32),
-                    query="OCCLUDED",
-                )
-                out[idx[sl]] = res != -1
-        else:
-            dist, _ = self.first_hit(o, u, far)
-            out[idx] = np.isfinite(dist)
+        if live.all():  # the usual case: no gathers (and an empty input ends here too)
+            if a.shape[0]:
+                out[:] = self._occluded_live(a, d, length)
+        elif live.any():
+            idx = np.flatnonzero(live)
+            out[idx] = self._occluded_live(a[idx], d[idx], length[idx])
         return out
+
+    def _occluded_live(self, a: np.ndarray, d: np.ndarray, length: np.ndarray) -> np.ndarray:
+        """`occluded` for segments longer than 2 EPS_M, given a, b - a and its length."""
+        u = d / length[:, None]
+        o = a + EPS_M * u
+        far = length - 2.0 * EPS_M
+        if self.backend != "embree":
+            return np.isfinite(self._first_hit_trimesh(o, u, far)[0])
+        o32 = (o - self._shift).astype(np.float32)
+        u32 = u.astype(np.float32)
+        far32 = far.astype(np.float32)
+        if len(o) <= _CHUNK:
+            return self._scene.run(o32, u32, dists=far32, query="OCCLUDED") != -1
+        out = np.empty(len(o), dtype=bool)
+        for sl in _chunks(len(o)):
+            out[sl] = self._scene.run(o32[sl], u32[sl], dists=far32[sl], query="OCCLUDED") != -1
+        return out
+
+
+def _tfar(max_dist_m: float | np.ndarray, n: int) -> np.ndarray:
+    """Embree's per-ray far limit (float32, (n,)): the limit, or 1e30 where it is infinite."""
+    if isinstance(max_dist_m, float | int):  # the usual case (np.float64 too): no broadcast
+        lim = float(max_dist_m)
+        return np.full(n, lim if math.isfinite(lim) else 1e30, np.float32)
+    limit = np.broadcast_to(np.asarray(max_dist_m, np.float64), (n,))
+    return np.where(np.isfinite(limit), limit, 1e30).astype(np.float32)
+
+
+def _chunks(n: int):
+    """Slices of at most _CHUNK rays covering range(n): bounds embree's temporary buffers."""
+    return (slice(lo, lo + _CHUNK) for lo in range(0, n, _CHUNK))
