@@ -27,21 +27,24 @@ TARGET = 20_000.0  # agent-steps/s at 36 robots (issue 7)
 
 
 def _run(penv, seconds: float, rng) -> float:
-    """Agent-steps per second of random masked actions for about `seconds`."""
+    """Agent-steps per second of random masked actions for about `seconds`. Actions are drawn
+    for all agents in one vectorised call (uniform over the mask, or over the action space),
+    the same way for both envs, so the sampler's cost is small and equal."""
     obs, infos = penv.reset(seed=int(rng.integers(1 << 30)))
+    n_act = penv.action_space(penv.agents[0]).n
     steps = 0
     t0 = time.perf_counter()
     while time.perf_counter() - t0 < seconds:
         if not penv.agents:
             obs, infos = penv.reset(seed=int(rng.integers(1 << 30)))
-        acts = {}
-        for a in penv.agents:
-            m = infos[a].get("action_mask")
-            acts[a] = int(rng.choice(np.flatnonzero(m))) if m is not None else \
-                penv.action_space(a).sample()  # fmt: skip
-        n = len(acts)
-        obs, rew, term, trunc, infos = penv.step(acts)
-        steps += n
+        agents = penv.agents
+        if "action_mask" in infos[agents[0]]:
+            mask = np.stack([infos[a]["action_mask"] for a in agents])
+            choice = np.argmax(rng.random(mask.shape) * mask, axis=1)
+        else:
+            choice = rng.integers(n_act, size=len(agents))
+        obs, rew, term, trunc, infos = penv.step(dict(zip(agents, choice.tolist(), strict=True)))
+        steps += len(agents)
     return steps / (time.perf_counter() - t0)
 
 

@@ -267,17 +267,15 @@ class Observer:
         out = np.full((world.n, 7, 3), np.nan)
         if robots.size == 0:
             return out
-        pos = np.repeat(world.pos[robots], 6, axis=0)
-        out[robots, :6] = along_passage(
-            world.cave, pos, np.tile(HOP_DELTA_M, robots.size), 0.0, world.robot.radius_m
-        ).reshape(-1, 6, 3)
+        delta = np.empty((robots.size, 7))
+        delta[:, :6] = HOP_DELTA_M
         fr = self._frontier[robots]
         has = np.isfinite(fr) & (np.abs(fr - self.station[robots]) > 0.5)
-        if has.any():
-            delta = np.clip(fr[has] - self.station[robots][has], -self.max_hop_m, self.max_hop_m)
-            out[robots[has], 6] = along_passage(
-                world.cave, world.pos[robots[has]], delta, 0.0, world.robot.radius_m
-            )
+        delta[:, 6] = np.clip(np.where(has, fr - self.station[robots], 0.0), -self.max_hop_m,
+                              self.max_hop_m)
+        out[robots] = along_passage(world.cave, np.repeat(world.pos[robots], 7, axis=0),
+                                    delta.ravel(), 0.0, world.robot.radius_m).reshape(-1, 7, 3)
+        out[robots[~has], 6] = np.nan
         return out
 
     def masks(self, world: World) -> tuple[np.ndarray, np.ndarray]:
