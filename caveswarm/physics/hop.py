@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import IntEnum
+from functools import lru_cache
 from typing import Protocol
 
 import numpy as np
@@ -52,6 +53,15 @@ class Infeasible(IntEnum):
     NOT_ENOUGH_PROPELLANT = 3  # geometrically fine, but the fuel on board does not cover it
     TARGET_NOT_ON_FLOOR = 4  # not a resting position: off the floor, or overlapping a boulder
     SPEED_LIMIT = 5  # even without a ceiling the launch speed would exceed max_launch_speed_mps
+
+
+# Plain-int reason codes for array work (IntEnum operands are slow to convert in numpy).
+_OK = int(Infeasible.OK)
+_CEILING = int(Infeasible.CEILING_TOO_LOW)
+_BLOCKED = int(Infeasible.BLOCKED)
+_FUEL = int(Infeasible.NOT_ENOUGH_PROPELLANT)
+_OFF_FLOOR = int(Infeasible.TARGET_NOT_ON_FLOOR)
+_SPEED = int(Infeasible.SPEED_LIMIT)
 
 
 class CaveLike(Protocol):
@@ -131,6 +141,45 @@ class HopConfig:
 # ----------------------------------------------------------------------------- analytic core
 
 
+def _flight_time(vz, dz, g):
+    """Time (s) to land dz above the launch on the descending branch: (vz + sqrt(vz^2 -
+    2 g dz)) / g (apex time where the arc never gets that high)."""
+    return (vz + np.sqrt(np.maximum(vz**2 - 2.0 * g * dz, 0.0))) / g
+
+
+def _free_arc(R, dz, g):
+    """Unconstrained minimum-speed arc (vx, vz, apex) for ranges R >= 0 (broadcasts).
+
+    Closed form (tan(theta) = (dz + L) / R, L = hypot(R, dz)): vz^2 = g (dz + L)^2 / (2 L),
+    vx^2 = g R^2 / (2 L), apex = (dz + L)^2 / (4 L); all zero for a zero-length hop."""
+    L = np.hypot(R, dz)
+    pos = L > 0.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lift = (dz + L) ** 2
+        apex = np.where(pos, lift / (4.0 * L), 0.0)
+        vz = np.sqrt(np.where(pos, g * lift / (2.0 * L), 0.0))
+        vx = np.sqrt(np.where(pos, g * R**2 / (2.0 * L), 0.0))
+    return vx, vz, apex
+
+
+def _capped_arc(R, dz, cap, g):
+    """Arc (vx, vz, t) whose apex is exactly ``cap`` above the launch (clipped at 0), landing
+    on the descending branch: vz = sqrt(2 g h), t = (vz + sqrt(vz^2 - 2 g dz)) / g, vx = R / t.
+    (On the descending branch apex grows with launch angle while speed falls towards the
+    optimum, so the cheapest arc under a ceiling lower than the optimum's apex touches it.)"""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        vz = np.sqrt(2.0 * g * np.maximum(cap, 0.0))
+        t = (vz + np.sqrt(np.maximum(vz**2 - 2.0 * g * dz, 0.0))) / g
+        vx = np.where(t > 0.0, R / t, 0.0)
+    return vx, vz, t
+
+
+def _arc_feasible(R, dz, cap, t):
+    """The apex must reach the target height (tolerance for caps computed equal to dz); a zero
+    apex over level ground would need infinite speed."""
+    return (cap >= np.maximum(dz, 0.0) - 1e-9) & ((t > 0.0) | (R == 0.0))
+
+
 def _ballistic(range_m, dz_m, max_apex_m, g, exact=False):
     """Min-speed arc components (vx, vz, t, apex, feasible); see `ballistic_min_dv`.
 
@@ -141,28 +190,16 @@ def _ballistic(range_m, dz_m, max_apex_m, g, exact=False):
     cap = np.asarray(max_apex_m, dtype=float)
     R, dz, cap = np.broadcast_arrays(R, dz, cap)
     g = float(g)
-    L = np.hypot(R, dz)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        # Unconstrained optimum in closed form (tan(theta) = (dz + L) / R):
-        # vz^2 = g (dz + L)^2 / (2 L), vx^2 = g R^2 / (2 L), apex = (dz + L)^2 / (4 L).
-        apex_free = np.where(L > 0.0, (dz + L) ** 2 / (4.0 * L), 0.0)
-        vz_free = np.sqrt(np.where(L > 0.0, g * (dz + L) ** 2 / (2.0 * L), 0.0))
-        vx_free = np.sqrt(np.where(L > 0.0, g * R**2 / (2.0 * L), 0.0))
-        # Ceiling-limited arc: apex exactly at the cap, landing on the descending branch.
-        # (On the descending branch apex grows with launch angle while speed falls towards the
-        # optimum, so the cheapest admissible arc touches the cap.)
-        vz_cap = np.sqrt(2.0 * g * np.maximum(cap, 0.0))
-        t_cap = (vz_cap + np.sqrt(np.maximum(vz_cap**2 - 2.0 * g * dz, 0.0))) / g
-        vx_cap = np.where(t_cap > 0.0, R / t_cap, 0.0)
+    vx_free, vz_free, apex_free = _free_arc(R, dz, g)
+    vx_cap, vz_cap, _ = _capped_arc(R, dz, cap, g)
     limited = (apex_free > cap) | exact
     vx = np.where(limited, vx_cap, vx_free)
     vz = np.where(limited, vz_cap, vz_free)
     apex = np.where(limited, np.maximum(cap, 0.0), apex_free)
-    t = (vz + np.sqrt(np.maximum(vz**2 - 2.0 * g * dz, 0.0))) / g
-    # Apex must reach the target height (tolerance for caps computed equal to dz); a zero
-    # apex over level ground would need infinite speed.
-    feasible = (cap >= np.maximum(dz, 0.0) - 1e-9) & ((t > 0.0) | (R == 0.0))
-    return vx, vz, t, apex, feasible
+    # From the chosen vz (a 0-d array for scalar inputs: numpy squares those exactly, while
+    # a numpy scalar's ** 2 goes through pow), as the plans have always been computed.
+    t = _flight_time(vz, dz, g)
+    return vx, vz, t, apex, _arc_feasible(R, dz, cap, t)
 
 
 def ballistic_min_dv(
@@ -228,7 +265,7 @@ class HopPlan:
     @property
     def feasible(self) -> np.ndarray:
         """Bool (K,): the hop can be flown."""
-        return self.reason == Infeasible.OK
+        return self.reason == _OK
 
     def reason_names(self) -> list[str]:
         """Reason of each row as a name, for tables and logs."""
@@ -236,7 +273,9 @@ class HopPlan:
 
 
 def _as_points(a: ArrayLike, name: str) -> np.ndarray:
-    p = np.atleast_2d(np.asarray(a, dtype=float))
+    p = np.asarray(a, dtype=float)
+    if p.ndim < 2:
+        p = np.atleast_2d(p)
     if p.ndim != 2 or p.shape[1] != 3:
         raise ConfigError(name, p.shape, "must be an array of shape (K, 3)")
     return p
@@ -253,7 +292,8 @@ def _brake(v_land: np.ndarray, cfg: HopConfig) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _landing_costs(vx, vz, t, g, fuel_kg, robot: SphereX, cfg: HopConfig):
-    """Landing speed, braking dv, total dv, propellant, hard-landing flag (rocket equation)."""
+    """Launch speed, landing speed, braking dv, total dv, propellant, hard-landing flag
+    (rocket equation)."""
     vz_land = vz - g * t
     v_land = np.hypot(vx, vz_land)
     v0 = np.hypot(vx, vz)
@@ -262,50 +302,53 @@ def _landing_costs(vx, vz, t, g, fuel_kg, robot: SphereX, cfg: HopConfig):
     m0 = robot.dry_mass_kg + np.asarray(fuel_kg, dtype=float)
     prop = propellant_for_delta_v_kg(robot.isp_s, m0, dv_total)
     hard = impact > cfg.max_safe_impact_mps
-    return v_land, dv_brake, dv_total, prop, hard
+    return v0, v_land, dv_brake, dv_total, prop, hard
 
 
 def _fill_plan(start, target, u, vx, vz, t, apex, reason, g, fuel_kg, robot, cfg) -> HopPlan:
-    v_land, dv_brake, dv_total, prop, hard = _landing_costs(vx, vz, t, g, fuel_kg, robot, cfg)
+    v0, v_land, dv_brake, dv_total, prop, hard = _landing_costs(
+        vx, vz, t, g, fuel_kg, robot, cfg
+    )
     v0_vec = u * vx[:, None]
     v0_vec[:, 2] = vz
     reason = reason.copy()
-    geo_ok = reason == Infeasible.OK
+    geo_ok = reason == _OK
     over = geo_ok & (prop > np.asarray(fuel_kg, dtype=float) + 1e-12)
-    reason[over] = Infeasible.NOT_ENOUGH_PROPELLANT
+    reason[over] = _FUEL
     bad = ~geo_ok  # keep costs of propellant-limited hops: the world may want to show them
-    nan = np.nan
-
-    def m(a):
-        return np.where(bad, nan, a)
-
-    v0_vec[bad] = nan
+    v0_vec[bad] = np.nan
+    # NaN out the refused hops of every field in one call (one row per field).
+    rows = np.array([v0, np.arctan2(vz, vx), t, apex, v_land, v0, dv_brake, dv_total, prop])
+    rows = np.where(bad, np.nan, rows)
     return HopPlan(
         start=start,
         target=target,
         v0_vec=v0_vec,
-        v0_mps=m(np.hypot(vx, vz)),
-        angle_rad=m(np.arctan2(vz, vx)),
-        t_flight_s=m(t),
-        apex_m=m(apex),
-        landing_speed_mps=m(v_land),
-        dv_launch_mps=m(np.hypot(vx, vz)),
-        dv_brake_mps=m(dv_brake),
-        dv_total_mps=m(dv_total),
-        propellant_kg=m(prop),
+        v0_mps=rows[0],
+        angle_rad=rows[1],
+        t_flight_s=rows[2],
+        apex_m=rows[3],
+        landing_speed_mps=rows[4],
+        dv_launch_mps=rows[5],
+        dv_brake_mps=rows[6],
+        dv_total_mps=rows[7],
+        propellant_kg=rows[8],
         hard_landing=np.where(bad, False, hard),
         reason=reason,
     )
 
 
+_FLAT_DIR = np.array([1.0, 0.0])
+
+
 def _geometry(start, target):
+    """Offset d (K,3), horizontal range R (K,) and horizontal unit direction u (K,3)."""
     d = target - start
     R = np.hypot(d[:, 0], d[:, 1])
     u = np.zeros_like(d)
-    safe = R > 0.0
-    u[safe, 0] = d[safe, 0] / R[safe]
-    u[safe, 1] = d[safe, 1] / R[safe]
-    u[~safe, 0] = 1.0  # vertical hop: any horizontal direction, velocity has no x-y part
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # Vertical hop: any horizontal direction, the velocity has no x-y part.
+        u[:, :2] = np.where((R > 0.0)[:, None], d[:, :2] / R[:, None], _FLAT_DIR)
     return d, R, u
 
 
@@ -313,8 +356,10 @@ def _fuel(fuel_kg, K, robot: SphereX) -> np.ndarray:
     if fuel_kg is None:
         return np.full(K, robot.propellant_kg)
     f = np.broadcast_to(np.asarray(fuel_kg, dtype=float), (K,)).copy()
-    if np.any(f < 0.0) or np.any(~np.isfinite(f)):
-        raise ConfigError("fuel_kg", f[(f < 0) | ~np.isfinite(f)][:3].tolist(), "must be >= 0")
+    # NaN propagates through the extremes, so this also refuses NaN.
+    if K and not (np.minimum.reduce(f) >= 0.0 and np.maximum.reduce(f) < np.inf):
+        bad = ~((f >= 0.0) & (f < np.inf))  # negative, infinite or NaN
+        raise ConfigError("fuel_kg", f[bad][:3].tolist(), "must be >= 0")
     return f
 
 
@@ -342,13 +387,13 @@ def plan_hops_analytic(
     d, R, u = _geometry(start, target)
     cap = np.asarray(ceiling_z, dtype=float) - robot.radius_m - cfg.margin_m - start[:, 2]
     vx, vz, t, apex, ok = _ballistic(R, d[:, 2], np.broadcast_to(cap, (K,)), g)
-    reason = np.where(ok, Infeasible.OK, Infeasible.CEILING_TOO_LOW).astype(np.int8)
+    reason = np.where(ok, _OK, _CEILING).astype(np.int8)
     v0 = np.hypot(vx, vz)
     fast = ok & (v0 > cfg.max_launch_speed_mps)
     if fast.any():
-        vxf, vzf, _, _, _ = _ballistic(R, d[:, 2], np.inf, g)
+        vxf, vzf, _ = _free_arc(R, d[:, 2], float(g))
         free_fast = np.hypot(vxf, vzf) > cfg.max_launch_speed_mps
-        reason[fast] = np.where(free_fast[fast], Infeasible.SPEED_LIMIT, Infeasible.CEILING_TOO_LOW)
+        reason[fast] = np.where(free_fast[fast], _SPEED, _CEILING)
     return _fill_plan(start, target, u, vx, vz, t, apex, reason, g, fuel, robot, cfg)
 
 
@@ -366,7 +411,12 @@ def arc_points(
     ``frac`` ((n,) or (K, n)).
     """
     s = np.linspace(0.0, 1.0, n) if frac is None else np.asarray(frac, dtype=float)
-    t = t_flight_s[:, None] * np.broadcast_to(s, (len(t_flight_s), s.shape[-1]))
+    return _arc_at(start, v0_vec, t_flight_s, np.broadcast_to(s, (len(t_flight_s), s.shape[-1])), g)
+
+
+def _arc_at(start, v0_vec, t_flight_s, frac, g):
+    """`arc_points` at fractions ``frac`` (K, n) of the flight times, unchecked."""
+    t = t_flight_s[:, None] * frac
     p = start[:, None, :] + v0_vec[:, None, :] * t[:, :, None]
     p[:, :, 2] -= 0.5 * g * t**2
     return p
@@ -382,106 +432,231 @@ def _end_ray_dirs() -> np.ndarray:
 
 
 _END_RAYS = _end_ray_dirs()
+# Ring of 8 chords around each centre chord, at angles k pi/4 from the left side vector
+# towards up; the roof-side and floor-side members classify a failure (ceiling or obstacle).
+_RING_ANG = np.arange(8) * (np.pi / 4.0)
+_RING_COS = np.cos(_RING_ANG)[:, None, None, None]
+_RING_SIN = np.sin(_RING_ANG)[:, None, None, None]
+_RING_UP = (np.sin(_RING_ANG) > 0.3)[None, :]
+_RING_DOWN = (np.sin(_RING_ANG) < -0.3)[None, :]
+# Cross product a x b by components: a[YZX] * b[ZXY] - a[ZXY] * b[YZX] (numpy's own formula).
+_YZX = np.array([1, 2, 0])
+_ZXY = np.array([2, 0, 1])
+# Left of a horizontal unit vector u: (-u_y, u_x, u_z = 0).
+_LEFT_PERM = np.array([1, 0, 2])
+_LEFT_SIGN = np.array([-1.0, 1.0, 1.0])
+_PLUS_MINUS = np.array([1.0, -1.0])[None, :, None]
+_NEAR_DROP_M = np.array([0.0, 0.05, 0.15])[None, :]
+_STEEP_FRAC = np.array([1 / 3, 2 / 3, 1.0])[None, :]
 
 
-def _check_arcs(cave: CaveLike, start, target, u, vx, vz, t, g, r, cfg, check_end=False):
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)  # shared by every call: must never be written
+    return a
+
+
+@lru_cache(maxsize=16)
+def _unit_grid(n: int) -> np.ndarray:
+    """n equal steps over [0, 1] (read-only)."""
+    return _frozen(np.linspace(0.0, 1.0, n))
+
+
+@lru_cache(maxsize=16)
+def _ladder_frac(n_candidates: int) -> np.ndarray:
+    """Ladder of apex caps between h_lo (0) and h_hi (1) (read-only)."""
+    # Denser near low arcs, which tight tubes need.
+    return _frozen(np.linspace(1.0, 0.0, n_candidates - 3)[1:] ** 1.5)
+
+
+@lru_cache(maxsize=16)
+def _clearance_index(n_samples: int, n_clearance: int) -> np.ndarray:
+    """Interior arc samples checked with exact clearance: evenly spread (read-only)."""
+    m = min(n_clearance, n_samples - 2)
+    return _frozen(np.round(np.linspace(0, n_samples - 1, m + 2)[1:-1]).astype(int))
+
+
+def _norm3(x: np.ndarray) -> np.ndarray:
+    """Euclidean norm over the last axis; the arithmetic of np.linalg.norm(x, axis=-1)
+    without its per-call overhead."""
+    return np.sqrt(np.add.reduce(x * x, axis=-1))
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b over the last axis (broadcasts): np.cross's own component formula
+    (a_y b_z - a_z b_y, ...) without its per-call overhead."""
+    return a[..., _YZX] * b[..., _ZXY] - a[..., _ZXY] * b[..., _YZX]
+
+
+def _any(x: np.ndarray, axis: int) -> np.ndarray:
+    """``x.any(axis)`` without the method's Python-level dispatch."""
+    return np.logical_or.reduce(x, axis=axis)
+
+
+def _all(x: np.ndarray, axis: int) -> np.ndarray:
+    """``x.all(axis)`` without the method's Python-level dispatch."""
+    return np.logical_and.reduce(x, axis=axis)
+
+
+def _clip(x: np.ndarray, hi: float) -> np.ndarray:
+    """``np.clip(x, 0, hi)`` for x >= +0 or NaN (the same there; it differs only at -0.0)."""
+    return np.minimum(np.maximum(x, 0.0), hi)
+
+
+def _check_arcs(
+    cave: CaveLike, start, target, u, left, vx, vz, t, g, r, cfg, check_end=False, hop=None
+):
     """Check arcs against the mesh. Returns (ok, ceiling_fail, end_bad), bool arrays (K,);
+    ``u`` (K,3) is the horizontal unit vector along each hop, ``left`` the one left of it;
     ``ceiling_fail`` marks failed arcs whose first failure is on rock above the robot;
     ``end_bad`` (only with ``check_end``) marks targets where a resting robot would overlap
     rock (within r - contact_tol of it), e.g. beside a boulder.
 
+    ``hop`` (K,) groups several candidate arcs of one hop (ids 0..H-1, each group contiguous
+    and cheapest first; default: every arc its own hop). Arcs after the first that passes
+    in their group are left undecided (ok and ceiling_fail False): they cannot be chosen.
+
     The swept robot ball is checked with occlusion rays on the chords between samples: the
     centre chord and a ring of 8 chords offset perpendicular to it by the required clearance,
     which certifies that free ball to within the ring's gaps (~1 cm on a boulder); and
-    with exact ``cave.clearance`` at ``n_clearance`` interior samples.
+    with exact ``cave.clearance`` at ``n_clearance`` interior samples (only of arcs whose
+    chords are all free: the others fail anyway). One ``occluded`` call takes the chords and
+    the end rays together.
     """
     K = len(start)
-    v = u * vx[:, None]
-    v[:, 2] = vz
     n = cfg.n_samples
-    # Equal time steps plus one sample at each edge of the contact zones (about
-    # contact_zone_m along the arc from launch and landing), so the required clearance ramps
-    # over the zone and not over a whole chord of a long hop.
-    speed0 = np.maximum(np.hypot(vx, vz), 1e-9)
-    speed1 = np.maximum(np.hypot(vx, vz - g * t), 1e-9)
-    tt = np.maximum(t, 1e-9)
-    fa = np.clip(cfg.contact_zone_m / (speed0 * tt), 0.0, 0.5)
-    fb = 1.0 - np.clip(cfg.contact_zone_m / (speed1 * tt), 0.0, 0.5)
-    grid = np.broadcast_to(np.linspace(0.0, 1.0, n - 2), (K, n - 2))
-    frac = np.sort(np.column_stack([grid, fa, fb]), axis=1)
-    pts = arc_points(start, v, t, g, n, frac)
-    # The ends touch the floor: required clearance ramps up over the contact zone.
-    d_end = np.minimum(
-        np.linalg.norm(pts - start[:, None, :], axis=2),
-        np.linalg.norm(pts - target[:, None, :], axis=2),
-    )
-    ramp = np.clip(d_end / cfg.contact_zone_m, 0.0, 1.0)
-    need = (r - cfg.contact_tol_m) + (cfg.margin_m + cfg.contact_tol_m) * ramp
-
-    a, b = pts[:, :-1], pts[:, 1:]
-    chord = b - a
-    side = np.zeros((K, 3))
-    side[:, 0], side[:, 1] = -u[:, 1], u[:, 0]
-    up = np.cross(chord, side[:, None, :])  # forward x left = up
-    up /= np.maximum(np.linalg.norm(up, axis=2, keepdims=True), 1e-12)
-    ang = np.arange(8) * (np.pi / 4.0)
-    ring = (
-        np.cos(ang)[None, None, :, None] * side[:, None, None, :]
-        + np.sin(ang)[None, None, :, None] * up[:, :, None, :]
-    )  # (K, n-1, 8, 3)
-    rad_a = np.maximum(need[:, :-1], 0.0)[:, :, None, None]
-    rad_b = np.maximum(need[:, 1:], 0.0)[:, :, None, None]
-    ra = np.concatenate([a[:, :, None, :], a[:, :, None, :] + ring * rad_a], axis=2)
-    rb = np.concatenate([b[:, :, None, :], b[:, :, None, :] + ring * rad_b], axis=2)
-    hit = np.asarray(cave.occluded(ra.reshape(-1, 3), rb.reshape(-1, 3))).reshape(K, n - 1, 9)
-    chord_hit = hit.any(axis=2)  # (K, n-1)
-
-    end_bad = np.zeros(K, dtype=bool)
+    pts, need = _arc_samples(start, target, u, vx, vz, t, g, r, cfg)
+    # Segments: centre chords (K, n-1), ring chords (8, K, n-1), end rays (K, 81).
+    n_chord = K * (n - 1) * 9
+    n_end = K * len(_END_RAYS) if check_end else 0
+    seg_a, seg_b = np.empty((n_chord + n_end, 3)), np.empty((n_chord + n_end, 3))
+    _chord_rays(seg_a[:n_chord], seg_b[:n_chord], pts, need, left)
     if check_end:
         # A resting robot at the target must not overlap rock (a boulder or wall beside it):
         # rays of length r - contact_tol from the target centre: straight down and 16
         # azimuths at -60, -40, -20, 0 and +40 deg (they stay clear of a flat floor r below;
         # the steep ones catch a robot perched on the flank of a boulder).
-        dirs = _END_RAYS
-        reach = (r - cfg.contact_tol_m) * dirs
-        ta = np.repeat(target, len(dirs), axis=0)
-        tb = ta + np.tile(reach, (K, 1))
-        end_bad = np.asarray(cave.occluded(ta, tb)).reshape(K, -1).any(axis=1)
-    m = min(cfg.n_clearance, n - 2)
-    idx = np.round(np.linspace(0, n - 1, m + 2)[1:-1]).astype(int)
-    if idx.size:
-        sp = pts[:, idx]
-        # Only whether the clearance reaches `need` matters: cap the search just beyond it.
-        cap = need[:, idx].reshape(-1) + 0.05
-        clear = np.asarray(cave.clearance(sp.reshape(-1, 3), upto=cap), dtype=float).reshape(K, -1)
-        slack = clear - need[:, idx]
-        fail_pt = ~(slack >= -1e-6)  # NaN counts as failure; 1 um for rounding
+        shape = (K, len(_END_RAYS), 3)
+        seg_a[n_chord:].reshape(shape)[:] = target[:, None, :]
+        reach = (r - cfg.contact_tol_m) * _END_RAYS
+        np.add(target[:, None, :], reach, out=seg_b[n_chord:].reshape(shape))
+    blocked = np.asarray(cave.occluded(seg_a, seg_b))
+    ring_hit = blocked[K * (n - 1) : n_chord].reshape(8, K, n - 1)
+    chord_hit = blocked[: K * (n - 1)].reshape(K, n - 1) | _any(ring_hit, axis=0)
+    chord_bad = _any(chord_hit, axis=1)
+    if check_end:
+        end_bad = _any(blocked[n_chord:].reshape(K, -1), axis=1)
     else:
-        fail_pt = np.zeros((K, 0), dtype=bool)
-    bad_pt = fail_pt.any(axis=1)
-    ok = ~bad_pt & ~chord_hit.any(axis=1) & ~end_bad
+        end_bad = np.zeros(K, dtype=bool)
+
+    idx = _clearance_index(n, cfg.n_clearance)
+    sp = pts[:, idx]
+    decided = ~chord_bad & ~end_bad  # chord-free arcs: the clearance decides
+    if idx.size:
+        hop = np.arange(K) if hop is None else hop
+        slack, decided = _clearance_slack(cave, sp, need[:, idx], decided, hop)
+        ok = decided & _all(slack >= -1e-6, axis=1)  # NaN counts as failure; 1 um for rounding
+    else:
+        slack, ok = np.zeros((K, 0)), decided
+    decided = decided | (chord_bad & ~end_bad)  # (a new array: ok may be `decided` itself)
     ceiling_fail = np.zeros(K, dtype=bool)
-    rows = np.flatnonzero(~ok & ~end_bad)
+    rows = (~ok & decided).nonzero()[0]
     if rows.size:
-        # Where did it fail first? On the first chord hit: the roof's if only ring chords
-        # above the centre chord met rock (the obstacle is above the robot). With no chord
-        # hit, at the worst clearance sample: the roof's if nearer the roof than the floor.
-        has_hit = chord_hit[rows].any(axis=1)
-        first = np.argmax(chord_hit[rows], axis=1)
-        h = hit[rows, first]  # (R, 9): centre, then ring
-        up = (np.sin(ang) > 0.3)[None, :]
-        down = (np.sin(ang) < -0.3)[None, :]
-        above = (h[:, 1:] & up).any(axis=1) & ~(h[:, 1:] & down).any(axis=1)
-        ceiling_fail[rows[has_hit]] = above[has_hit]
-        only_pt = rows[~has_hit]
-        if only_pt.size and idx.size:
-            sl = slack[only_pt]
-            worst = np.argmin(np.where(np.isnan(sl), -np.inf, sl), axis=1)
-            p = sp[only_pt, worst]
-            roof = np.asarray(cave.ceiling_z(p[:, :2]), dtype=float)
-            floor = np.asarray(cave.floor_z(p[:, :2]), dtype=float)
-            ceiling_fail[only_pt] = (roof - p[:, 2]) < (p[:, 2] - floor)
+        ceiling_fail[rows] = _failed_at_roof(cave, ring_hit[:, rows], chord_hit[rows],
+                                             slack[rows], sp[rows])  # fmt: skip
     return ok, ceiling_fail, end_bad
+
+
+def _clearance_slack(cave: CaveLike, sp, need, todo, hop):
+    """Clearance minus need (m) at the samples ``sp`` (K, m, 3) of the arcs in ``todo``, and
+    which arcs got it (the rest: NaN). The arcs of one hop are probed cheapest first; once
+    one passes, the others of that hop are skipped (they cannot be chosen)."""
+    K = len(sp)
+    slack = np.full(need.shape, np.nan)
+    probed = np.zeros(K, dtype=bool)
+    won = np.zeros(hop[-1] + 1 if K else 0, dtype=bool)  # per hop: an arc passed
+    todo = todo.copy()
+    while True:
+        cand = (todo & ~won[hop]).nonzero()[0]
+        if cand.size == 0:
+            return slack, probed
+        first = cand[np.concatenate([[True], hop[cand[1:]] != hop[cand[:-1]]])]
+        # Only whether the clearance reaches `need` matters: cap the search just beyond it.
+        cap = need[first].reshape(-1) + 0.05
+        clear = np.asarray(cave.clearance(sp[first].reshape(-1, 3), upto=cap), dtype=float)
+        slack[first] = clear.reshape(first.size, -1) - need[first]
+        probed[first] = True
+        todo[first] = False
+        won[hop[first[_all(slack[first] >= -1e-6, axis=1)]]] = True
+
+
+def _arc_samples(start, target, u, vx, vz, t, g, r, cfg):
+    """Arc samples (K, n, 3) and the clearance each needs (K, n), m.
+
+    Equal time steps plus one sample at each edge of the contact zones (about contact_zone_m
+    along the arc from launch and landing), so the required clearance ramps over the zone and
+    not over a whole chord of a long hop. The ends touch the floor: the required clearance
+    ramps from r - contact_tol at the contact points to r + margin over the contact zone."""
+    K = len(start)
+    n = cfg.n_samples
+    v = u * vx[:, None]
+    v[:, 2] = vz
+    # Launch and landing speeds -> the fractions of the flight time spent in each zone.
+    speed = np.maximum(np.hypot(vx, np.array([vz, vz - g * t])), 1e-9)
+    zone = _clip(cfg.contact_zone_m / (speed * np.maximum(t, 1e-9)), 0.5)
+    frac = np.empty((K, n))
+    frac[:, : n - 2] = _unit_grid(n - 2)
+    frac[:, n - 2] = zone[0]
+    frac[:, n - 1] = 1.0 - zone[1]
+    frac.sort(axis=1)
+    pts = _arc_at(start, v, t, frac, g)
+    ends = np.array([start, target])[:, :, None, :]  # (2, K, 1, 3)
+    d_end = np.minimum.reduce(_norm3(pts - ends), axis=0)
+    ramp = _clip(d_end / cfg.contact_zone_m, 1.0)
+    need = (r - cfg.contact_tol_m) + (cfg.margin_m + cfg.contact_tol_m) * ramp
+    return pts, need
+
+
+def _chord_rays(ra, rb, pts, need, left):
+    """Fill ``ra`` and ``rb`` (9 K (n-1), 3) with the starts and ends of the chord segments:
+    the centre chords (K, n-1), then the ring of 8 offset by the required clearance
+    (8, K, n-1). Ring-major, so the arithmetic runs over long contiguous rows."""
+    K, n = need.shape
+    m = K * (n - 1)
+    chord = pts[:, 1:] - pts[:, :-1]
+    side = left[:, None, :]
+    up = _cross(chord, side)  # forward x left = up
+    up /= np.maximum(_norm3(up)[..., None], 1e-12)
+    side = np.repeat(side, n - 1, axis=1)  # (K, n-1, 3), contiguous
+    ring = _RING_COS * side + _RING_SIN * up  # (8, K, n-1, 3)
+    rad = np.repeat(np.maximum(need, 0.0)[:, :, None], 3, axis=2)  # (K, n, 3)
+    for out, p, r in ((ra, pts[:, :-1], rad[:, :-1]), (rb, pts[:, 1:], rad[:, 1:])):
+        out[:m].reshape(K, n - 1, 3)[:] = p
+        ring_out = out[m:].reshape(8, K, n - 1, 3)
+        np.multiply(ring, r, out=ring_out)
+        ring_out += p
+
+
+def _failed_at_roof(cave: CaveLike, ring_hit, chord_hit, slack, sp):
+    """For failed arcs: is the first failure on rock above the robot? On the first chord hit:
+    yes if only ring chords above the centre chord met rock (the obstacle is above the
+    robot). With no chord hit, at the worst clearance sample: yes if nearer the roof than the
+    floor. ``ring_hit`` (8, R, n-1), ``chord_hit`` (R, n-1)."""
+    R = len(chord_hit)
+    out = np.zeros(R, dtype=bool)
+    has_hit = _any(chord_hit, axis=1)
+    first = np.argmax(chord_hit, axis=1)
+    h = ring_hit[:, np.arange(R), first].T  # (R, 8): the ring of the first hit chord
+    above = _any(h & _RING_UP, axis=1) & ~_any(h & _RING_DOWN, axis=1)
+    out[has_hit] = above[has_hit]
+    only_pt = (~has_hit).nonzero()[0]
+    if only_pt.size and slack.shape[1]:
+        sl = slack[only_pt]
+        worst = np.argmin(np.where(np.isnan(sl), -np.inf, sl), axis=1)
+        p = sp[only_pt, worst]
+        roof = np.asarray(cave.ceiling_z(p[:, :2]), dtype=float)
+        floor = np.asarray(cave.floor_z(p[:, :2]), dtype=float)
+        out[only_pt] = (roof - p[:, 2]) < (p[:, 2] - floor)
+    return out
 
 
 def rest_position(cave: CaveLike, xy: ArrayLike, radius_m: float = 0.15) -> np.ndarray:
@@ -517,14 +692,14 @@ def plan_hops(
     under the lowest ceiling over the line, a ladder down to flat arcs, and three arcs steeper
     than the optimum for obstacles on the floor). Each is solved in closed form
     (`ballistic_min_dv`), candidates are sorted by delta-v per hop, and in stages the cheapest
-    unchecked candidate of every unresolved hop is checked in one batched call: clearance >=
-    r + margin (ramped in the contact zones) at the samples and no occlusion on the
-    chords between them (see `_check_arcs`). The first candidate passing is the hop.
+    unchecked candidates of every unresolved hop (see `_stage_width`) are checked in one
+    batched call: clearance >= r + margin (ramped in the contact zones) at the samples and no
+    occlusion on the chords between them (see `_check_arcs`). The cheapest candidate passing
+    is the hop.
     """
     robot = robot or SphereX()
     cfg = config or HopConfig()
-    if g is None:
-        g = gravity_mps2(cave.spec.body)  # type: ignore[attr-defined]
+    g = float(gravity_mps2(cave.spec.body) if g is None else g)  # type: ignore[attr-defined]
     start = _as_points(start, "start")
     target = _as_points(target, "target")
     if start.shape != target.shape:
@@ -534,105 +709,152 @@ def plan_hops(
     fuel = _fuel(fuel_kg, K, robot)
     d, R, u = _geometry(start, target)
     dz = d[:, 2]
+    left = u[:, _LEFT_PERM] * _LEFT_SIGN
     reason = np.zeros(K, dtype=np.int8)
 
-    on_floor = np.broadcast_to(np.asarray(target_on_floor, dtype=bool), (K,))
+    if isinstance(target_on_floor, bool):
+        on_floor = np.full(K, target_on_floor)
+    else:
+        on_floor = np.broadcast_to(np.asarray(target_on_floor, dtype=bool), (K,))
     if on_floor.any():
         fz = np.asarray(cave.floor_z(target[:, :2]), dtype=float)
         off = on_floor & ~(np.abs(target[:, 2] - (fz + r)) <= cfg.floor_tol_m)
-        reason[off] = Infeasible.TARGET_NOT_ON_FLOOR
+        reason[off] = _OFF_FLOOR
 
-    # Ceiling over two lines beside the straight plan line at the robot's half-width (arched
-    # roofs are lower off-centre, so these bound the line between them); NaN where a line
-    # leaves the cave footprint. Only a first guess of the apex cap: the arc check decides.
-    m = cfg.n_line_samples
-    s = np.linspace(0.0, 1.0, m)
-    line = start[:, None, :2] + d[:, None, :2] * s[None, :, None]
-    side = np.column_stack([-u[:, 1], u[:, 0]]) * (r + cfg.margin_m)
-    lines = np.stack([line + side[:, None, :], line - side[:, None, :]], axis=1)
-    ceil = np.asarray(cave.ceiling_z(lines.reshape(-1, 2)), dtype=float).reshape(K, 2, m)
-    ceil = ceil.min(axis=1)
-    off_plan = np.isnan(ceil).any(axis=1)
-    reason[(reason == 0) & off_plan] = Infeasible.BLOCKED
-    ceil = np.where(np.isnan(ceil), -np.inf, ceil) - cfg.ceiling_allowance_m
-    h_hi = ceil.max(axis=1) - r - cfg.margin_m - start[:, 2]
-    h_min = ceil.min(axis=1) - r - cfg.margin_m - start[:, 2]
-    h_lo = np.maximum(dz, 0.0)
-    reason[(reason == 0) & (h_hi < h_lo - 1e-9)] = Infeasible.CEILING_TOO_LOW
-
-    # Candidate apex caps (K, C): optimum under h_hi, under the lowest ceiling, then a ladder.
-    # Just under the lowest ceiling first: faceted arched roofs are a few cm closer to the
-    # apex than straight above it; then a ladder down to the flattest arc.
-    C = cfg.n_candidates
-    frac = np.linspace(1.0, 0.0, C - 3)[1:] ** 1.5  # denser near low arcs, which tight tubes need
-    ladder = h_lo[:, None] + (h_hi - h_lo)[:, None] * frac[None, :]
-    near = np.clip(h_min[:, None] - np.array([0.0, 0.05, 0.15])[None, :], h_lo[:, None], None)
-    caps = np.column_stack([h_hi, np.minimum(near, h_hi[:, None]), ladder])
-    caps = np.maximum(caps, h_lo[:, None] + 1e-6 * (R[:, None] > 0))
-    # Steeper arcs than the optimum, up to the ceiling, to clear floor obstacles.
-    _, _, _, apex_free, _ = _ballistic(R, dz, np.inf, g)
-    steep = apex_free[:, None] + (h_hi - apex_free)[:, None] * np.array([1 / 3, 2 / 3, 1.0])
-    exact = np.zeros((K, caps.shape[1] + 3), dtype=bool)
-    exact[:, caps.shape[1] :] = True
-    caps = np.column_stack([caps, steep])
-    Rb = np.broadcast_to(R[:, None], caps.shape)
-    dzb = np.broadcast_to(dz[:, None], caps.shape)
-    cvx, cvz, ct, capex, cok = _ballistic(Rb, dzb, caps, g, exact=exact)
-    cok &= ~exact | (apex_free[:, None] < h_hi[:, None])
-    C = caps.shape[1]
-    cv0 = np.hypot(cvx, cvz)
-    cok &= cv0 <= cfg.max_launch_speed_mps
-    cost = np.where(cok, cv0, np.inf)
+    h_lo, h_min, h_hi = _apex_range(cave, start, d, left, r, cfg, reason)
+    free, (cvx, cvz, ct, capex), cost = _candidate_arcs(R, dz, h_lo, h_min, h_hi, g, cfg)
     order = np.argsort(cost, axis=1, kind="stable")
 
-    vx = np.full(K, np.nan)
-    vz = np.full(K, np.nan)
-    tt = np.full(K, np.nan)
-    apex = np.full(K, np.nan)
-    pending = reason == 0
+    vx, vz, tt, apex = np.full((4, K), np.nan)  # the chosen arcs
+    pending = reason == _OK
     any_ceiling = np.zeros(K, dtype=bool)
     any_tried = np.zeros(K, dtype=bool)
-    for j in range(C):
-        rows = np.flatnonzero(pending)
+    n_live = np.add.reduce(np.isfinite(cost), axis=1)  # admissible candidates sort first
+    j = 0  # candidates 0..j-1 of every pending hop are checked and failed
+    while True:
+        rows = (pending & (n_live > j)).nonzero()[0]
         if rows.size == 0:
             break
-        c = order[rows, j]
-        live = np.isfinite(cost[rows, c])
-        rows, c = rows[live], c[live]
-        if rows.size == 0:
-            break
+        width = _stage_width(j, rows.size, int(np.maximum.reduce(n_live[rows])) - j)
+        span = order[rows, j : j + width]  # (R, B) the next candidates, cheapest first
+        pair = (np.arange(j, j + span.shape[1]) < n_live[rows, None]).nonzero()
+        pr, pc = rows[pair[0]], span[pair]
         ok, ceil_fail, end_bad = _check_arcs(
-            cave, start[rows], target[rows], u[rows],
-            cvx[rows, c], cvz[rows, c], ct[rows, c], g, r, cfg, check_end=(j == 0),
+            cave, start[pr], target[pr], u[pr], left[pr],
+            cvx[pr, pc], cvz[pr, pc], ct[pr, pc], g, r, cfg, check_end=(j == 0), hop=pair[0],
         )  # fmt: skip
-        if end_bad.any():
-            bad_rows = rows[end_bad]
-            reason[bad_rows] = np.where(
-                on_floor[bad_rows], Infeasible.TARGET_NOT_ON_FLOOR, Infeasible.BLOCKED
-            )
+        if end_bad.any():  # only in the first stage, one candidate per hop
+            bad_rows = pr[end_bad]
+            reason[bad_rows] = np.where(on_floor[bad_rows], _OFF_FLOOR, _BLOCKED)
             pending[bad_rows] = False
         any_tried[rows] = True
-        any_ceiling[rows] |= ceil_fail
-        good = rows[ok]
-        vx[good], vz[good] = cvx[good, c[ok]], cvz[good, c[ok]]
-        tt[good], apex[good] = ct[good, c[ok]], capex[good, c[ok]]
+        passed = np.zeros(span.shape, dtype=bool)
+        passed[pair] = ok
+        roof = np.zeros(span.shape, dtype=bool)
+        roof[pair] = ceil_fail
+        any_ceiling[rows] |= _any(roof, axis=1)
+        won = _any(passed, axis=1)
+        good = rows[won]
+        c = span[won, np.argmax(passed[won], axis=1)]  # the cheapest that passed
+        vx[good], vz[good] = cvx[good, c], cvz[good, c]
+        tt[good], apex[good] = ct[good, c], capex[good, c]
         pending[good] = False
+        j += width
 
-    left = np.flatnonzero(pending)
-    if left.size:
-        no_speed = ~any_tried[left]
-        free_fast = np.zeros(left.size, dtype=bool)
+    rest = pending.nonzero()[0]
+    if rest.size:
+        no_speed = ~any_tried[rest]
+        free_fast = np.zeros(rest.size, dtype=bool)
         if no_speed.any():
-            fvx, fvz, _, _, _ = _ballistic(R[left], dz[left], np.inf, g)
-            free_fast = np.hypot(fvx, fvz) > cfg.max_launch_speed_mps
-        reason[left] = np.where(
+            free_fast = np.hypot(free[0][rest], free[1][rest]) > cfg.max_launch_speed_mps
+        reason[rest] = np.where(
             no_speed & free_fast,
-            Infeasible.SPEED_LIMIT,
-            np.where(
-                any_ceiling[left] | ~any_tried[left], Infeasible.CEILING_TOO_LOW, Infeasible.BLOCKED
-            ),  # fmt: skip
+            _SPEED,
+            np.where(any_ceiling[rest] | ~any_tried[rest], _CEILING, _BLOCKED),
         )
     return _fill_plan(start, target, u, vx, vz, tt, apex, reason, g, fuel, robot, cfg)
+
+
+# Candidate checks per stage of `plan_hops` after the first, shared out among the hops left.
+_STAGE_CHECKS = 16
+
+
+def _stage_width(j: int, n_hops: int, n_left: int) -> int:
+    """Candidates checked per hop in stage ``j`` of `plan_hops` (``n_left``: most left).
+
+    The cheapest candidate passes for most hops (stage 0 checks only it), but a hop that
+    fails it often fails many more (a long hop under a low roof tries arc after arc down the
+    ladder). A stage costs a fixed round of numpy work and cave queries; each candidate
+    costs its rays. So the few hops left check several candidates per stage (their
+    clearance still one at a time, see `_clearance_slack`); many hops left, one each. The
+    plan is the same either way: the cheapest passing candidate wins.
+    """
+    if j == 0:
+        return 1
+    return max(1, min(n_left, _STAGE_CHECKS // n_hops))
+
+
+def _apex_range(cave: CaveLike, start, d, left, r, cfg: HopConfig, reason):
+    """Bounds (h_lo, h_min, h_hi) (K,) of the apex cap above the launch (m); marks hops off
+    the cave's plan (BLOCKED) and under too low a ceiling (CEILING_TOO_LOW) in ``reason``.
+
+    Ceiling over two lines beside the straight plan line at the robot's half-width (arched
+    roofs are lower off-centre, so these bound the line between them); NaN where a line
+    leaves the cave footprint. Only a first guess of the apex cap: the arc check decides.
+    h_lo: the target height (or the launch's); h_min / h_hi: under the lowest / highest
+    ceiling over the line, minus r, margin and the faceting allowance."""
+    K = len(start)
+    m = cfg.n_line_samples
+    line = start[:, None, :2] + d[:, None, :2] * _unit_grid(m)[None, :, None]
+    side = left[:, None, :2] * (r + cfg.margin_m) * _PLUS_MINUS  # (K, 2, 2): +side, -side
+    lines = line[:, None] + side[:, :, None, :]  # (K, 2, m, 2)
+    ceil = np.asarray(cave.ceiling_z(lines.reshape(-1, 2)), dtype=float).reshape(K, 2, m)
+    ceil = np.minimum.reduce(ceil, axis=1)
+    gone = np.isnan(ceil)
+    reason[(reason == _OK) & _any(gone, axis=1)] = _BLOCKED
+    ceil = np.where(gone, -np.inf, ceil) - cfg.ceiling_allowance_m
+    top = np.array([np.maximum.reduce(ceil, axis=1), np.minimum.reduce(ceil, axis=1)])
+    h_hi, h_min = top - r - cfg.margin_m - start[:, 2]
+    h_lo = np.maximum(d[:, 2], 0.0)
+    reason[(reason == _OK) & (h_hi < h_lo - 1e-9)] = _CEILING
+    return h_lo, h_min, h_hi
+
+
+def _candidate_arcs(R, dz, h_lo, h_min, h_hi, g, cfg: HopConfig):
+    """Candidate arcs of K hops: the free optimum (vx, vz, apex) (K,), the candidates'
+    (vx, vz, t, apex) (K, C + 3) and their launch speed as a cost (inf: not admissible).
+
+    Caps: the optimum under h_hi; just under the lowest ceiling (faceted arched roofs are a
+    few cm closer to the apex than straight above it); a ladder down to the flattest arc;
+    then three arcs steeper than the optimum, up to the ceiling, to clear floor obstacles."""
+    K, C = len(R), cfg.n_candidates
+    caps = np.empty((K, C + 3))
+    caps[:, 0] = h_hi
+    near = np.maximum(h_min[:, None] - _NEAR_DROP_M, h_lo[:, None])
+    np.minimum(near, h_hi[:, None], out=caps[:, 1:4])
+    caps[:, 4:C] = h_lo[:, None] + (h_hi - h_lo)[:, None] * _ladder_frac(C)
+    np.maximum(caps[:, :C], (h_lo + 1e-6 * (R > 0))[:, None], out=caps[:, :C])
+    free = _free_arc(R, dz, g)
+    vx_f, vz_f, apex_f = free
+    t_f = _flight_time(vz_f, dz, g)
+    caps[:, C:] = apex_f[:, None] + (h_hi - apex_f)[:, None] * _STEEP_FRAC
+    # As `_ballistic`: the capped arc where the optimum rises above the cap, and always for
+    # the steep arcs (exact caps).
+    Rc, dzc = R[:, None], dz[:, None]
+    vx_c, vz_c, t_c = _capped_arc(Rc, dzc, caps, g)
+    limited = apex_f[:, None] > caps
+    limited[:, C:] = True
+    cand = (
+        np.where(limited, vx_c, vx_f[:, None]),
+        np.where(limited, vz_c, vz_f[:, None]),
+        np.where(limited, t_c, t_f[:, None]),
+        np.where(limited, np.maximum(caps, 0.0), apex_f[:, None]),
+    )
+    ok = _arc_feasible(Rc, dzc, caps, cand[2])
+    ok[:, C:] &= (apex_f < h_hi)[:, None]
+    v0 = np.hypot(cand[0], cand[1])
+    ok &= v0 <= cfg.max_launch_speed_mps
+    return free, cand, np.where(ok, v0, np.inf)
 
 
 # ----------------------------------------------------------------------------- execution
@@ -670,17 +892,21 @@ class HopOutcome:
     hard_landing: np.ndarray
 
 
-def _perturb(v: np.ndarray, rng: np.random.Generator, frac: float, angle: float, floor: float):
-    """v (K,3) with relative magnitude error and perpendicular pointing error."""
-    K = len(v)
-    n = rng.standard_normal((K, 4))
-    speed = np.linalg.norm(v, axis=1)
+_Z_HAT = np.array([0.0, 0.0, 1.0])
+_X_HAT = np.array([1.0, 0.0, 0.0])
+
+
+def _perturb(v: np.ndarray, n: np.ndarray, frac: float, angle: float, floor: float):
+    """v (K,3) with relative magnitude error and perpendicular pointing error, from the
+    standard normals n (K,4)."""
+    speed = _norm3(v)
     # Two unit vectors perpendicular to v (any basis; pointing error is isotropic about v).
-    vhat = np.where(speed[:, None] > 0, v / np.where(speed > 0, speed, 1.0)[:, None], [0, 0, 1.0])
-    helper = np.where(np.abs(vhat[:, 2:3]) < 0.9, [[0.0, 0.0, 1.0]], [[1.0, 0.0, 0.0]])
-    e1 = np.cross(vhat, helper)
-    e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
-    e2 = np.cross(vhat, e1)
+    moving = speed > 0
+    vhat = np.where(moving[:, None], v / np.where(moving, speed, 1.0)[:, None], _Z_HAT)
+    helper = np.where(np.abs(vhat[:, 2:3]) < 0.9, _Z_HAT, _X_HAT)
+    e1 = _cross(vhat, helper)
+    e1 /= _norm3(e1)[:, None]
+    e2 = _cross(vhat, e1)
     mag = speed * (1.0 + frac * n[:, 0]) + floor * n[:, 3]
     perp = speed * angle
     return vhat * mag[:, None] + (e1 * n[:, 1:2] + e2 * n[:, 2:3]) * perp[:, None]
@@ -724,9 +950,10 @@ def execute_hops(
     ok = plan.feasible
     v0p = np.where(ok[:, None], plan.v0_vec, 0.0)
     tp = np.where(ok, plan.t_flight_s, 0.0)
-    v_act = _perturb(v0p, rng, noise.speed_frac, noise.pointing_rad, 0.0)
+    # Launch, then correction normals: drawn always, the same stream with or without MCC.
+    launch_noise, mcc_noise = rng.standard_normal((2, K, 4))
+    v_act = _perturb(v0p, launch_noise, noise.speed_frac, noise.pointing_rad, 0.0)
     z_t = plan.target[:, 2]
-    mcc_noise = rng.standard_normal((K, 4))  # drawn always: same stream with or without MCC
     if mid_course:
         tc = mcc_at_frac * tp
         pc = plan.start + v_act * tc[:, None]
@@ -737,7 +964,7 @@ def execute_hops(
         v_req = (plan.target - pc) / T[:, None]
         v_req[:, 2] += 0.5 * g * T
         dv_c = v_req - vc
-        dv_mcc = np.linalg.norm(dv_c, axis=1)
+        dv_mcc = _norm3(dv_c)
         sig = noise.mcc_frac * dv_mcc + noise.mcc_floor_mps
         v_new = v_req + mcc_noise[:, :3] * (sig / np.sqrt(3.0))[:, None]
         t2 = _land_on_plane(pc, v_new, z_t, g)
@@ -754,25 +981,26 @@ def execute_hops(
         v_end = v_act.copy()
         v_end[:, 2] -= g * t1
         t_total = t1
-    v_land = np.linalg.norm(v_end, axis=1)
+    v_land = _norm3(v_end)
     dv_brake, impact = _brake(v_land, cfg)
-    dv_launch = np.linalg.norm(v_act, axis=1)
+    dv_launch = _norm3(v_act)
     dv_total = dv_launch + dv_mcc + dv_brake
     prop = propellant_for_delta_v_kg(robot.isp_s, robot.dry_mass_kg + fuel, dv_total)
-
-    def m(a):
-        return np.where(ok, a, np.nan) if a.ndim == 1 else np.where(ok[:, None], a, np.nan)
-
+    miss = land - plan.target
+    # NaN out the infeasible rows of every field in one call (one row per field).
+    rows = np.array([np.hypot(miss[:, 0], miss[:, 1]), t_total, v_land, dv_launch, dv_mcc,
+                     dv_brake, dv_total, prop])  # fmt: skip
+    rows = np.where(ok, rows, np.nan)
     return HopOutcome(
-        landing=m(land),
-        miss_m=m(np.hypot(*(land - plan.target)[:, :2].T)),
-        t_flight_s=m(t_total),
-        landing_speed_mps=m(v_land),
-        dv_launch_mps=m(dv_launch),
-        dv_mcc_mps=m(dv_mcc),
-        dv_brake_mps=m(dv_brake),
-        dv_total_mps=m(dv_total),
-        propellant_kg=m(prop),
+        landing=np.where(ok[:, None], land, np.nan),
+        miss_m=rows[0],
+        t_flight_s=rows[1],
+        landing_speed_mps=rows[2],
+        dv_launch_mps=rows[3],
+        dv_mcc_mps=rows[4],
+        dv_brake_mps=rows[5],
+        dv_total_mps=rows[6],
+        propellant_kg=rows[7],
         hard_landing=ok & (impact > cfg.max_safe_impact_mps),
     )
 
