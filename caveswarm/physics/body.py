@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 from caveswarm.errors import ConfigError
 
@@ -141,7 +142,7 @@ class SphereX:
         """Mass at the start with ``propellant_kg`` loaded (kg)."""
         return self.dry_mass_kg + self.propellant_kg
 
-    @property
+    @cached_property  # the planner reads it on every call; the catalogue lookup is a scan
     def isp_s(self) -> float:
         """Specific impulse (s) of the configured propellant (Tables 2/3)."""
         from caveswarm.physics.propellants import get_propellant
