@@ -18,16 +18,19 @@ of 4096 pairs keep the temporaries in cache):
 1. (robot, face) pairs within reach by a dual KD-tree on face centroids (scipy); the few faces
    wider than 1 m (end caps, the shaft lid) are checked against every camera directly;
 2. facing the camera: dot(normal, centroid - camera) > 0 (normals point into the rock);
-3. which images may contain the face: its bounding sphere against the four side planes of each
+3. pairs that cannot improve the map are dropped before any per-view work: a lower bound on the
+   value in any image from the range and the plane distance (`_value_floor`), and for the range
+   criterion the exact one, eq. 6 at the nearest sample (places are re-imaged often);
+4. which images may contain the face: its bounding sphere against the four side planes of each
    image frustum (matrix products over all pairs and views);
-4. for each (face, image) left, the resolution at the centroid and three points 95 % of the way
+5. for each (face, image) left, the resolution at the centroid and three points 95 % of the way
    to the vertices that lie inside the frame (footprint criterion: also the edge midpoints and
    the points where the face's edges cross the frame); the face's value in that image is the
    best of them (the nearest part of the face seen: a per-pixel camera keeps its best pixel);
-5. only pairs that would improve the map are ray-tested: an embree segment query from the camera
+6. only pairs that would improve the map are ray-tested: an embree segment query from the camera
    to the centroid, and for the blocked ones to three points inset towards the vertices;
    visible if any is clear;
-6. best value per face over robots and images (sort by face, then value); the map only improves.
+7. best value per face over robots and images (sort by face, then value); the map only improves.
 
 Checked against a per-pixel ray cast (`reference_coverage`) in tests/mapping (slow test).
 """
@@ -84,6 +87,25 @@ class CaptureResult:
     data_bytes: FloatArray
 
 
+@dataclass(frozen=True)
+class _ViewFrames:
+    """The images of a `ViewSet` in the robot frame (yaw removed), shared by all robots.
+
+    r_t (K, 3, 3): transposed world-to-camera rotations (row vectors times r_t[k] are in camera
+    k's frame); planes (4, 3, K): inward normals of each frustum's four side planes.
+    """
+
+    r_t: FloatArray
+    planes: FloatArray
+
+    @staticmethod
+    def of(vs: ViewSet, cam: CameraModel) -> _ViewFrames:
+        """The frames of the images of `vs` taken with camera `cam`."""
+        r_views = rotation_world_to_camera(vs.heading_rad, vs.elevation_rad)  # (K, 3, 3)
+        planes = np.einsum("kji,qj->qik", r_views, _side_planes_cam(cam))  # R^T n
+        return _ViewFrames(np.ascontiguousarray(r_views.transpose(0, 2, 1)), planes)
+
+
 class CoverageMap:
     """Best resolution, time and robot for every face of a cave (structure of arrays).
 
@@ -126,6 +148,7 @@ class CoverageMap:
         self.t_s: FloatArray = np.full(n, np.nan)
         self.robot: NDArray[np.int64] = np.full(n, -1, dtype=np.int64)
         self._wall: tuple[FloatArray, FloatArray, NDArray[np.int64], FloatArray] | None = None
+        self._panorama: tuple[SphereXRig, ViewSet, _ViewFrames] | None = None
 
     def reset(self) -> None:
         """Forget everything seen (a fresh map over the same cave)."""
@@ -193,7 +216,7 @@ class CoverageMap:
             if velocities_m_s is None
             else np.broadcast_to(np.asarray(velocities_m_s, dtype=np.float64), (n, 3))
         )
-        vs = views if views is not None else self.rig.panorama()
+        vs, frames = self._views(views)
         data = np.full(n, len(vs) * self.rig.image_bytes())
         empty = np.zeros(0, dtype=np.int64)
         if n == 0 or len(vs) == 0:
@@ -209,26 +232,31 @@ class CoverageMap:
         rho = np.sqrt(np.einsum("ij,ij->i", dw, dw))
         px_sr = self.rig.camera.sensor_area_ratio / self.rig.camera.n_px
         front = (facing > 0.0) & (facing * self.area_m2[pf] >= _MIN_PIXELS * px_sr * rho**3)
-        pr, pf, dw = pr[front], pf[front], dw[front]
-        n_pairs = int(pr.size)
+        n_pairs = int(np.count_nonzero(front))
         if n_pairs == 0:
             return CaptureResult(n * len(vs), 0, empty, data)
+        # Pairs whose best possible value cannot beat the map are dropped before any per-view
+        # work (a team re-images places often). Dropping keeps the order of the others, which
+        # breaks ties between robots below.
+        floor = self._value_floor(rho, facing, pf)
+        keep = front & (floor <= self.max_res_mm2_per_px) & (floor < self.best_res_mm2_per_px[pf])
+        pr, pf = pr[keep], pf[keep]
 
         # Work in each robot's own frame (yaw removed) so that every robot shares the views' R.
         cy, sy = np.cos(yaw)[pr], np.sin(yaw)[pr]
-        r_views = rotation_world_to_camera(vs.heading_rad, vs.elevation_rad)  # (K, 3, 3)
-        parts = []
-        # Blocks of pairs keep the (pairs x views) temporaries in cache: on this kind of machine
-        # that is 10 to 30 times faster than one pass over all pairs.
-        for lo in range(0, n_pairs, _BLOCK):
+        parts = [(empty, empty, np.zeros(0))]
+        # Blocks of pairs keep the (pairs x samples x views) temporaries in cache.
+        for lo in range(0, pr.size, _BLOCK):
             sl = slice(lo, lo + _BLOCK)
             p_idx, k_best, v_best = self._best_image(
-                pr[sl], pf[sl], dw[sl], cy[sl], sy[sl], pos, vel, r_views, vs
+                pr[sl], pf[sl], cy[sl], sy[sl], pos, vel, frames, vs
             )
             parts.append((p_idx + lo, k_best, v_best))
         p_idx = np.concatenate([q[0] for q in parts])
         k_best = np.concatenate([q[1] for q in parts])
         v_best = np.concatenate([q[2] for q in parts])
+        if p_idx.size == 0:  # nothing to improve (a place imaged before): no rays to cast
+            return CaptureResult(n * len(vs), n_pairs, empty, data)
         vis = self._visible(pos[pr[p_idx]], pf[p_idx])
         p_idx, k_best, v_best = p_idx[vis], k_best[vis], v_best[vis]
 
@@ -245,33 +273,91 @@ class CoverageMap:
             n_images=n * len(vs), n_pairs=n_pairs, improved=faces_w, data_bytes=data
         )
 
+    def _views(self, views: ViewSet | None) -> tuple[ViewSet, _ViewFrames]:
+        """The views of a capture and their frames.
+
+        The default panorama is built once per rig (a frozen dataclass; a new rig rebuilds it).
+        """
+        if views is not None:
+            return views, _ViewFrames.of(views, self.rig.camera)
+        if self._panorama is None or self._panorama[0] is not self.rig:
+            vs = self.rig.panorama()
+            self._panorama = (self.rig, vs, _ViewFrames.of(vs, self.rig.camera))
+        return self._panorama[1], self._panorama[2]
+
+    def _value_floor(
+        self, rho: FloatArray, facing: FloatArray, faces: NDArray[np.int64]
+    ) -> FloatArray:
+        """A lower bound (mm^2/px) on the value of a face in any image of the pair's robot.
+
+        rho: camera-to-centroid range, facing: distance from the camera to the face's plane
+        (dot(normal, centroid - camera)), m. Every point valued (the samples and, footprint,
+        the frame crossings of the sample triangle) is within _FRAME_INSET circumradii of the
+        centroid and on the plane, so its range is at least s = max(rho - _FRAME_INSET r,
+        facing). Range: eq. 6 at s. Footprint: on the plane A = R(rho) cos^3(phi) / cos(alpha)
+        = R(z) z / facing with z the depth, and in the frame z >= rho cos(phi_corner), so
+        A >= R(s cos(phi_corner)) s cos(phi_corner) / facing. Blur only enlarges the value.
+        Slack well above rounding (1e-9 m, 1e-6 relative on the plane distance, the frame
+        tolerance in the corner angle) keeps it a bound; the footprint bound is not used within
+        1 cm of a face, where the frame tolerances are no longer small against the range.
+        """
+        cam = self.rig.camera
+        s = np.maximum(
+            (rho - _FRAME_INSET * self.circumradius_m[faces]) * (1.0 - 1e-9),
+            facing * (1.0 - 1e-6),
+        ) - 1e-9
+        s = np.maximum(s, 0.0)
+        if self.criterion == "range":
+            floor = cam.res_mm2_per_px(s)
+        else:
+            tol = 1e-5  # on tan(half field of view): the frame tests allow ~1e-9
+            cos_corner = 1.0 / math.sqrt(
+                1.0 + (cam.tan_half_h + tol) ** 2 + (cam.tan_half_v + tol) ** 2
+            )
+            z = s * cos_corner
+            with np.errstate(divide="ignore", invalid="ignore"):
+                floor = cam.res_mm2_per_px(z) * z / (facing * (1.0 + 1e-6) + 1e-9)
+            floor = np.where(s >= 1e-2, floor, 0.0)
+        return floor * (1.0 - 1e-9)
+
     def _best_image(
         self,
         pr: NDArray[np.int64],
         pf: NDArray[np.int64],
-        dw: FloatArray,
         cy: FloatArray,
         sy: FloatArray,
         pos: FloatArray,
         vel: FloatArray,
-        r_views: FloatArray,
+        frames: _ViewFrames,
         vs: ViewSet,
     ) -> tuple[NDArray[np.int64], NDArray[np.int64], FloatArray]:
-        """For a block of pairs: (pair, best image, its value) where the value could improve."""
-        cand = self._frustum_candidates(_unyaw(dw, cy, sy), self.circumradius_m[pf], r_views)
-        cp, ck = np.nonzero(cand)
-        if cp.size == 0:
-            e = np.zeros(0, dtype=np.int64)
-            return e, e, np.zeros(0)
-        value = self._combo_values(cp, ck, pr, pf, pos, (cy, sy), vel, r_views, vs)
-        # Best image per pair: sort by (pair, value), keep the first of each pair.
-        order = np.lexsort((value, cp))
-        cp_s, ck_s, val_s = cp[order], ck[order], value[order]
-        first = _firsts(cp_s)
-        p_idx, k_best, v_best = cp_s[first], ck_s[first], val_s[first]
+        """For a block of pairs: (pair, best image, its value) where the value could improve.
+
+        The best image of a pair is the first of the images with the smallest value.
+        """
+        rel = self._samples(pr, pf, pos, cy, sy)  # (P, Q, 3), robot frame
+        rho = np.sqrt(np.einsum("smi,smi->sm", rel, rel))
+        best_now = self.best_res_mm2_per_px[pf]
+        rows = np.arange(pf.size)
+        if self.criterion == "range":
+            # Exact floor: the value is eq. 6 at the nearest sample in the frame, times blur >= 1.
+            floor = self.rig.camera.res_mm2_per_px(rho.min(axis=1))
+            rows = np.flatnonzero((floor <= self.max_res_mm2_per_px) & (floor < best_now))
+            rel, rho, pr, pf, cy, sy = rel[rows], rho[rows], pr[rows], pf[rows], cy[rows], sy[rows]
+            best_now = best_now[rows]
+            if rows.size == 0:
+                return rows, rows, np.zeros(0)
+        cand = self._frustum_candidates(
+            np.ascontiguousarray(rel[:, 0]), self.circumradius_m[pf], frames.planes
+        )
+        nrm = _unyaw(self.normals[pf], cy, sy)
+        v = _unyaw(vel[pr], cy, sy)
+        value = self._combo_values(rel, rho, nrm, v, cand, frames, vs)  # (P, K)
+        k_best = np.argmin(value, axis=1)  # the first of equal values, as a stable sort
+        v_best = np.take_along_axis(value, k_best[:, None], axis=1)[:, 0]
         # Only pairs that improve the map need an occlusion ray (the map only improves).
-        ok = np.isfinite(v_best) & (v_best < self.best_res_mm2_per_px[pf[p_idx]])
-        return p_idx[ok], k_best[ok], v_best[ok]
+        ok = np.flatnonzero(np.isfinite(v_best) & (v_best < best_now))
+        return rows[ok], k_best[ok], v_best[ok]
 
     def capture_in_flight(
         self,
@@ -322,88 +408,151 @@ class CoverageMap:
         pf = self._small_faces[hits["j"]]
         if self._big_faces.size:
             big = self._big_faces
-            dist = np.linalg.norm(pos[:, None, :] - self.centroids[big][None, :, :], axis=2)
-            bi, bj = np.nonzero(dist <= self._range_m() + self.circumradius_m[big][None, :])
+            centroids, reach = self._big_reach
+            dist = np.linalg.norm(pos[:, None, :] - centroids[None, :, :], axis=2)
+            bi, bj = np.nonzero(dist <= reach[None, :])
             pr, pf = np.concatenate([pr, bi]), np.concatenate([pf, big[bj]])
         return pr, pf
 
+    @cached_property
+    def _big_reach(self) -> tuple[FloatArray, FloatArray]:
+        """Centroids (B, 3) of the faces outside the KD-tree and their reach (B,), m: the
+        camera range plus the face's circumradius (like `query_radius_m`, fixed at first use)."""
+        big = self._big_faces
+        return self.centroids[big], self._range_m() + self.circumradius_m[big]
+
     def _frustum_candidates(
-        self, d_loc: FloatArray, radius_m: FloatArray, r_views: FloatArray
+        self, d_loc: FloatArray, radius_m: FloatArray, planes: FloatArray
     ) -> NDArray[np.bool_]:
         """(P, K) True where the face's bounding sphere may cut image k's frustum.
 
         Each image frustum is the intersection of four half-spaces through the camera centre;
         a sphere of radius r lies wholly outside when its centre is more than r outside one.
         """
-        n_cam = _side_planes_cam(self.rig.camera)
-        n_loc = np.einsum("kji,qj->qik", r_views, n_cam)  # R^T n: (4 planes, 3, K views)
-        worst = d_loc @ n_loc[0]
+        worst = d_loc @ planes[0]
         for j in range(1, 4):
-            np.minimum(worst, d_loc @ n_loc[j], out=worst)
+            np.minimum(worst, d_loc @ planes[j], out=worst)
         return worst >= -radius_m[:, None]
 
-    def _combo_values(
+    def _samples(
         self,
-        cp: NDArray[np.int64],
-        ck: NDArray[np.int64],
         pr: NDArray[np.int64],
         pf: NDArray[np.int64],
         pos: FloatArray,
-        yaw_cs: tuple[FloatArray, FloatArray],
-        vel: FloatArray,
-        r_views: FloatArray,
-        vs: ViewSet,
+        cy: FloatArray,
+        sy: FloatArray,
     ) -> FloatArray:
-        """Resolution (mm^2/px) of face pf[cp] in image ck: best over its in-frame samples.
+        """Sample points of face pf seen from robot pr, camera-relative, robot frame (P, Q, 3).
 
-        Samples: the centroid and three points near the vertices; for the footprint criterion
-        also the edge midpoints and, for a face the frame cuts, the points where the sample
-        triangle's edges cross the frame (off-axis pixels resolve smaller areas, so the
-        sharpest part of such a face in the image is at the frame edge).
+        The centroid first, then three points 95 % of the way to the vertices; for the
+        footprint criterion also the points 95 % of the way to the edge midpoints (the
+        footprint varies across a face with the incidence).
         """
-        # Everything that does not depend on the view is computed once per pair (U of them).
-        up, row = np.unique(cp, return_inverse=True)
-        faces = pf[up]
-        cy, sy = yaw_cs[0][up], yaw_cs[1][up]
-        ctr = self.centroids[faces][:, None, :]
-        tri = self.triangles[faces]
+        ctr = self.centroids[pf][:, None, :]
+        tri = self.triangles[pf]
         if self.criterion == "footprint":
-            # The footprint varies across a face with the incidence: edge midpoints too.
             tri = np.concatenate([tri, 0.5 * (tri + np.roll(tri, 1, axis=1))], axis=1)
         pts = np.concatenate([ctr, ctr + _FRAME_INSET * (tri - ctr)], axis=1)
-        rel = _unyaw(pts - pos[pr[up]][:, None, :], cy[:, None], sy[:, None])  # robot frame
-        nrm = _unyaw(self.normals[faces], cy, sy)
-        v = _unyaw(vel[pr[up]], cy, sy)
+        return _unyaw(pts - pos[pr][:, None, :], cy[:, None], sy[:, None])
+
+    def _combo_values(
+        self,
+        rel: FloatArray,
+        rho: FloatArray,
+        nrm: FloatArray,
+        v: FloatArray,
+        cand: NDArray[np.bool_],
+        frames: _ViewFrames,
+        vs: ViewSet,
+    ) -> FloatArray:
+        """Resolution (mm^2/px) of each pair's face in each image (P, K): best over its samples.
+
+        rel (P, Q, 3) samples and rho (P, Q) their ranges, nrm (P, 3) face normals and v (P, 3)
+        camera velocities, all in the robot frame; cand (P, K) the images that may contain the
+        face (inf elsewhere). The face's value in an image is the best of its samples inside the
+        frame; for the footprint criterion, for a face the frame cuts, also the points where the
+        sample triangle's edges cross the frame (off-axis pixels resolve smaller areas, so the
+        sharpest part of such a face in the image is at the frame edge).
+        """
         cam = self.rig.camera
-        planes = _side_planes_cam(cam)
-        out = np.full(cp.shape[0], np.inf)
-        # One pass per view (K is small, 13 for a panorama): avoids gathering (C, 3, 3) matrices.
-        for k in range(r_views.shape[0]):
-            sel = np.flatnonzero(ck == k)
-            if sel.size == 0:
-                continue
-            rows = row[sel]
-            omega = float(vs.angular_rate_rad_s[k])
-            q_rel = rel[rows]  # (S, Q, 3)
-            q_cam = q_rel @ r_views[k].T
-            x, y, z = q_cam[..., 0], q_cam[..., 1], q_cam[..., 2]
-            inside = (np.abs(x) <= z * (cam.tan_half_h + _FRAME_TOL)) & (
-                np.abs(y) <= z * (cam.tan_half_v + _FRAME_TOL)
-            )
-            val = self._point_values(q_rel, q_cam, inside, nrm[rows], v[rows], omega)
-            best = val.min(axis=1)
-            if self.criterion == "footprint":
-                # Faces the frame cuts: their sharpest part in the image is at the frame edge.
-                n_in = inside[:, :4].sum(axis=1)
-                cut = np.flatnonzero((n_in > 0) & (n_in < 4))
-            else:
-                cut = np.zeros(0, dtype=np.int64)
+        omega = vs.angular_rate_rad_s
+        cp, ck = np.nonzero(cand)  # the C (pair, image) combinations to look at
+        q_rel = rel[cp]  # (C, Q, 3)
+        # In each image's camera frame: one 3x3 product per combination.
+        q_cam = q_rel @ frames.r_t[ck]
+        x, y, z = q_cam[..., 0], q_cam[..., 1], q_cam[..., 2]
+        inside = (np.abs(x) <= z * (cam.tan_half_h + _FRAME_TOL)) & (
+            np.abs(y) <= z * (cam.tan_half_v + _FRAME_TOL)
+        )  # (C, Q)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cos_inc, v_perp = self._point_terms(rel, rho, nrm, v, omega)
+        best = self._values(
+            rho[cp],
+            None if cos_inc is None else cos_inc[cp],
+            z,
+            inside,
+            None if v_perp is None else (v_perp[cp], omega[ck][:, None]),
+        ).min(axis=1)
+        if self.criterion == "footprint":
+            # Faces the frame cuts: their sharpest part in the image is at the frame edge.
+            n_in = inside[:, :4].sum(axis=1)  # of the centroid and the vertex samples
+            cut = np.flatnonzero((n_in > 0) & (n_in < 4))
             if cut.size:
-                e_rel, e_cam, e_in = _frame_crossings(q_rel[cut, 1:4], q_cam[cut, 1:4], planes)
-                e_val = self._point_values(e_rel, e_cam, e_in, nrm[rows[cut]], v[rows[cut]], omega)
+                e_rel, e_cam, e_in = _frame_crossings(
+                    q_rel[cut, 1:4], q_cam[cut, 1:4], _side_planes_cam(cam)
+                )
+                pc, kc = cp[cut], ck[cut]
+                e_val = self._point_values(e_rel, e_cam, e_in, nrm[pc], v[pc], omega[kc])
                 best[cut] = np.minimum(best[cut], e_val.min(axis=1))
-            out[sel] = best
-        return out
+        val = np.full(cand.shape, np.inf)
+        val[cp, ck] = best
+        return val
+
+    def _point_terms(
+        self, p_rel: FloatArray, rho: FloatArray, nrm: FloatArray, v: FloatArray, omega: FloatArray
+    ) -> tuple[FloatArray | None, FloatArray | None]:
+        """View-independent terms at points p_rel (S, M, 3) at ranges rho (S, M), robot frame.
+
+        cos_inc (S, M): cosine of the incidence on the face of normal nrm (S, 3), footprint
+        criterion only; v_perp (S, M): camera speed across the ray (m/s) for velocity v (S, 3),
+        only when something blurs (exposure, and v or a rotation rate in omega not zero).
+        """
+        cos_inc = None
+        if self.criterion == "footprint":
+            cos_inc = np.einsum("si,smi->sm", nrm, p_rel) / rho
+        if not (self.rig.exposure_s > 0.0 and (np.any(omega) or np.any(v))):
+            return cos_inc, None
+        along = np.einsum("smi,si->sm", p_rel, v) / rho
+        v_perp = np.sqrt(np.maximum(np.einsum("si,si->s", v, v)[:, None] - along**2, 0))
+        return cos_inc, v_perp
+
+    def _values(
+        self,
+        rho: FloatArray,
+        cos_inc: FloatArray | None,
+        depth: FloatArray,
+        inside: NDArray[np.bool_],
+        motion: tuple[FloatArray, FloatArray] | None,
+    ) -> FloatArray:
+        """Resolution (mm^2/px) at points (arrays broadcast); inf off the frame or above max_res.
+
+        Criterion `range`: eq. 6 at the range rho (m); `footprint`:
+        `CameraModel.footprint_mm2_per_px` with cos(off axis) = depth / rho (depth along the
+        optical axis, m) and the incidence cosine cos_inc; both times the motion-blur factor
+        (`CameraModel.blur_factor`) for motion = (speed across the ray m/s, rotation rate
+        rad/s), None at rest.
+        """
+        cam = self.rig.camera
+        with np.errstate(divide="ignore", invalid="ignore"):
+            val = cam.res_mm2_per_px(rho)
+            if self.criterion == "footprint":
+                # Off the frame the value is discarded: cos(off axis) = 1 there keeps np.power
+                # on its fast path (it is slow on negative bases).
+                cos_axis = np.where(inside, depth, rho) / rho
+                val = np.where(cos_inc > 0.0, val * cos_axis**3 / cos_inc, np.inf)
+            if motion is not None:
+                val = val * cam.blur_factor(rho, motion[0], motion[1], self.rig.exposure_s)
+        return np.where(inside & (val <= self.max_res_mm2_per_px), val, np.inf)
 
     def _point_values(
         self,
@@ -412,28 +561,18 @@ class CoverageMap:
         inside: NDArray[np.bool_],
         nrm: FloatArray,
         v: FloatArray,
-        omega: float,
+        omega: FloatArray,
     ) -> FloatArray:
         """Resolution (mm^2/px) at points (S, M, 3) given in the robot and the camera frame.
 
-        inf where the point is outside the frame or coarser than max_res. Criterion `range`:
-        eq. 6 at the distance; `footprint`: `CameraModel.footprint_mm2_per_px`; both times the
-        motion-blur factor (`CameraModel.blur_factor`) for camera velocity v (S, 3), robot frame.
+        inf where the point is outside the frame or coarser than max_res (`_values`); v (S, 3)
+        camera velocity, robot frame; omega (S,) rotation rate of each row's camera.
         """
-        cam = self.rig.camera
         with np.errstate(divide="ignore", invalid="ignore"):
             rho = np.sqrt(np.einsum("smi,smi->sm", p_rel, p_rel))
-            val = cam.res_mm2_per_px(rho)
-            if self.criterion == "footprint":
-                cos_inc = np.einsum("si,smi->sm", nrm, p_rel) / rho
-                cos_axis = p_cam[..., 2] / rho
-                val = np.where(cos_inc > 0.0, val * cos_axis**3 / cos_inc, np.inf)
-            t_e = self.rig.exposure_s
-            if t_e > 0.0 and (omega != 0.0 or np.any(v)):
-                along = np.einsum("smi,si->sm", p_rel, v) / rho
-                v_perp = np.sqrt(np.maximum(np.einsum("si,si->s", v, v)[:, None] - along**2, 0))
-                val = val * cam.blur_factor(rho, v_perp, omega, t_e)
-        return np.where(inside & (val <= self.max_res_mm2_per_px), val, np.inf)
+            cos_inc, v_perp = self._point_terms(p_rel, rho, nrm, v, omega)
+        motion = None if v_perp is None else (v_perp, omega[:, None])
+        return self._values(rho, cos_inc, p_cam[..., 2], inside, motion)
 
     def _visible(self, cam: FloatArray, faces: NDArray[np.int64]) -> NDArray[np.bool_]:
         """Line of sight from each camera to its face: centroid, else any of 3 inset points."""
