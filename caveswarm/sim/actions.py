@@ -45,7 +45,7 @@ class Actions:
 
     @classmethod
     def none(cls, n: int) -> Actions:
-        return cls(np.full(n, Act.NONE, np.int64), np.full((n, 3), np.nan), np.zeros(n))
+        return cls(np.full(n, -1, np.int64), np.full((n, 3), np.nan), np.zeros(n))  # NONE
 
     def __len__(self) -> int:
         return int(self.kind.shape[0])
@@ -65,14 +65,14 @@ class Actions:
         if self.kind.shape != (n,) or self.target.shape != (n, 3) or self.duration_s.shape != (n,):
             raise ConfigError("actions", (self.kind.shape, self.target.shape),
                               f"must hold one row per robot ({n})")
-        bad = (self.kind < Act.NONE) | (self.kind > _N_KINDS - 2)
+        bad = (self.kind < -1) | (self.kind > _N_KINDS - 2)  # outside NONE .. the last kind
         if bad.any():
             raise ConfigError("actions.kind", int(self.kind[bad][0]),
                               f"must be one of {sorted(a.value for a in Act)}")
         hop = kind_in(self.kind, Act.HOP, Act.TRAVEL)
         if hop.any() and not np.isfinite(self.target[hop]).all():
             raise ConfigError("actions.target", "NaN", "a hop needs a finite target")
-        hold = self.kind == Act.HOLD
+        hold = self.kind == int(Act.HOLD)
         if hold.any() and not (np.isfinite(self.duration_s[hold]) & (self.duration_s[hold] > 0)
                                ).all():
             raise ConfigError("actions.duration_s", self.duration_s[hold].tolist(),

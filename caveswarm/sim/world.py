@@ -52,6 +52,11 @@ for _act, _activity in ((Act.HOLD, 2), (Act.HOP, 3), (Act.TRAVEL, 3), (Act.PANOR
                         (Act.DESCEND, 5), (Act.ASCEND, 6)):
     _ACTIVITY_OF[_act] = _activity
 _EPS_S = 1e-9
+# Action kinds as plain ints for array work and loops: numpy compares with an IntEnum member
+# (or a numpy integer with one) tens of times slower than with an int.
+_IDLE, _HOLD, _PANORAMA, _DESCEND, _ASCEND = (int(a) for a in (Act.IDLE, Act.HOLD, Act.PANORAMA,
+                                                                Act.DESCEND, Act.ASCEND))
+_NONE, _HOP, _TRAVEL = int(Act.NONE), int(Act.HOP), int(Act.TRAVEL)
 _STREAMS = ("hops", "faults", "radio", "policy")
 _PLAN_FIELDS = tuple(f.name for f in fields(HopPlan))
 _PLAN_MEMO = 4096  # hop plans remembered (about 1 kB each)
@@ -273,17 +278,16 @@ class World:
     # -- starting actions ------------------------------------------------------------------
     def _start(self, actions: Actions) -> None:
         free = self.free
-        kind = np.where(free, actions.kind, Act.NONE)
+        kind = np.where(free, actions.kind, _NONE)
         stowed = self.status == STOWED
         for k in (Act.HOLD, Act.IDLE):
-            idx = np.flatnonzero(kind == k)
-            for i in idx:
+            for i in np.flatnonzero(kind == int(k)).tolist():
                 dur = float(actions.duration_s[i]) if k == Act.HOLD else 0.0
                 self._begin(i, k, dur)
         def refuse(i: int, a: Act, why: str) -> None:
             self._refuse(i, ACT_NAMES[a], why)
 
-        for i in np.flatnonzero(kind == Act.PANORAMA):
+        for i in np.flatnonzero(kind == _PANORAMA).tolist():
             if stowed[i]:
                 refuse(i, Act.PANORAMA, "on the surface (descend first)")
             else:
@@ -292,7 +296,7 @@ class World:
         depth = self.cave.base0[2] - self.cave.base1[2]
         for k, fn, want in ((Act.DESCEND, skylight_descent, True),
                             (Act.ASCEND, skylight_ascent, False)):
-            idx = np.flatnonzero(kind == k)
+            idx = np.flatnonzero(kind == int(k))
             if idx.size == 0:
                 continue
             ok_place = stowed[idx] if want else ~stowed[idx] & self._at_foot(idx)
@@ -313,7 +317,7 @@ class World:
 
         idx = np.flatnonzero(kind_in(kind, Act.HOP, Act.TRAVEL))
         if idx.size:
-            self._start_hops(idx, actions.target[idx], stowed, kind[idx] == Act.TRAVEL)
+            self._start_hops(idx, actions.target[idx], stowed, kind[idx] == _TRAVEL)
 
     def _start_hops(self, idx: np.ndarray, target: np.ndarray, stowed: np.ndarray,
                     travel: np.ndarray) -> None:
@@ -466,7 +470,7 @@ class World:
     # -- finishing actions -----------------------------------------------------------------
     def _finish_actions(self, t: float) -> None:
         ending = np.flatnonzero((self.status != FAILED) & (self.busy_until <= t + _EPS_S)
-                                & (self.action != Act.IDLE))
+                                & (self.action != _IDLE))
         if ending.size == 0:
             return
         kinds = self.action[ending]
@@ -475,24 +479,25 @@ class World:
             rows = ending[moved]
             self.pos[rows] = self.pending_pos[rows]
             self._links_dirty = True
-        for i, k in zip(ending, kinds, strict=True):
-            if k == Act.DESCEND:
+        ending_l, kinds_l = ending.tolist(), kinds.tolist()
+        for i, k in zip(ending_l, kinds_l, strict=True):
+            if k == _DESCEND:
                 self.status[i] = ACTIVE
-            elif k == Act.ASCEND:
+            elif k == _ASCEND:
                 self.status[i] = STOWED
-        pano = ending[kinds == Act.PANORAMA]
+        pano = ending[kinds == _PANORAMA]
         if pano.size:
             self._capture(pano)
-        for i, k in zip(ending, kinds, strict=True):
-            if k in (Act.HOP, Act.TRAVEL) and self._hard.pop(int(i), False):
+        for i, k in zip(ending_l, kinds_l, strict=True):
+            if k in (_HOP, _TRAVEL) and self._hard.pop(i, False):
                 self.hard_landings += 1
-                self.log.add(t, i, ACT_NAMES[int(k)], "hard_landing")
+                self.log.add(t, i, ACT_NAMES[k], "hard_landing")
                 if self.rng["faults"].random() < self.faults.hard_landing_failure_prob:
-                    self._fail(int(i), t, "hard landing")
+                    self._fail(i, t, "hard landing")
                     continue
-            if k != Act.PANORAMA:
-                self.log.add(t, i, ACT_NAMES[int(k)], "done", pos=self.pos[i])
-            self.action[i] = Act.IDLE
+            if k != _PANORAMA:
+                self.log.add(t, i, ACT_NAMES[k], "done", pos=self.pos[i])
+            self.action[i] = _IDLE
 
     def _capture(self, robots: np.ndarray) -> None:
         """Panoramas that finished: update the imaged map, queue one data message per robot."""
