@@ -59,8 +59,8 @@ def _template(scenario: Scenario, options: WorldOptions) -> tuple[World, sp.Cave
 def fresh_world(template: World, seed: int) -> World:
     """A World in its initial state, as `World(scenario with seed, cave=template.cave)` builds
     it, without rebuilding the coverage map: a copy of the template's mutable state sharing the
-    cave and the map's geometry, reseeded (`World.reseed`, as `World.__init__` ends; tests
-    check the two agree)."""
+    cave, the map's geometry and the hop-plan memo, reseeded (`World.reseed`, as
+    `World.__init__` ends; tests check the two agree)."""
     cov = template.coverage
     memo: dict[int, Any] = {id(template.cave): template.cave}
     for v in vars(template.cave).values():
@@ -68,6 +68,9 @@ def fresh_world(template: World, seed: int) -> World:
     for k, v in vars(cov).items():
         if k not in _COVERAGE_MUTABLE:
             memo[id(v)] = v
+    # Hop plans depend on the cave, the robot and the start and target only: episodes share
+    # the template's memo (a new episode's first hops are the last one's).
+    memo[id(template.plan_memo)] = template.plan_memo
     world = copy.deepcopy(template, memo)
     world.reseed(seed)
     return world

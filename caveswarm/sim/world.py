@@ -160,7 +160,8 @@ class World:
         self.map_updates = 0  # coverage updates so far: readers can tell when the map changed
 
         self._rock_closed: list[tuple[int, float]] = []
-        self._plans: dict[bytes, tuple] = {}
+        # Hop plans by (start, target, propellant): worlds of one cave and robot may share it.
+        self.plan_memo: dict[bytes, tuple] = {}
         self.done = False
         self.outcome = ""
         self.reseed(scenario.seed)
@@ -402,17 +403,17 @@ class World:
         planned once with bit-identical results. Bounded: the memo is dropped when full."""
         keys = [a.tobytes() + b.tobytes() + f.tobytes()
                 for a, b, f in zip(starts, ends, np.asarray(fuel_kg, np.float64), strict=True)]
-        rows = [self._plans.get(k) for k in keys]
+        rows = [self.plan_memo.get(k) for k in keys]
         miss = [j for j, r in enumerate(rows) if r is None]
         if miss:
             m = np.array(miss)
             new = plan_hops(self.cave, starts[m], ends[m], fuel_kg=fuel_kg[m], robot=self.robot,
                             g=self.g, config=self.hop_config)
-            if len(self._plans) + len(miss) > _PLAN_MEMO:
-                self._plans.clear()
+            if len(self.plan_memo) + len(miss) > _PLAN_MEMO:
+                self.plan_memo.clear()
             cols = [getattr(new, f) for f in _PLAN_FIELDS]
             for r, j in enumerate(miss):
-                rows[j] = self._plans[keys[j]] = tuple(c[r] for c in cols)
+                rows[j] = self.plan_memo[keys[j]] = tuple(c[r] for c in cols)
         if not rows:
             return plan_hops(self.cave, starts, ends, robot=self.robot, g=self.g)
         return HopPlan(*(np.array(col) for col in zip(*rows, strict=True)))

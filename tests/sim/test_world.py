@@ -138,7 +138,7 @@ def test_memoised_hop_plans_equal_fresh_plans(monkeypatch):
                          config=w.hop_config)
         for f in fields(want):
             np.testing.assert_array_equal(getattr(got, f.name), getattr(want, f.name))
-        assert len(w._plans) <= 7  # bounded: dropped when full, then refilled by one call
+        assert len(w.plan_memo) <= 7  # bounded: dropped when full, then refilled by one call
 
 
 def test_feasibility_answers_match_what_the_world_does():
