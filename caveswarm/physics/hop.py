@@ -14,7 +14,7 @@ candidate stages (at most ``HopConfig.n_candidates + 3``), never over robots.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from enum import IntEnum
 from functools import lru_cache
 from typing import Protocol
@@ -339,6 +339,9 @@ def _fill_plan(start, target, u, vx, vz, t, apex, reason, g, fuel_kg, robot, cfg
 
 
 _FLAT_DIR = np.array([1.0, 0.0])
+# Hops per batch of the mesh check: about 0.1 MB of temporaries each, so a team's travels
+# (tens of thousands of legs) stay within a few hundred MB.
+_PLAN_BLOCK = 2048
 
 
 def _geometry(start, target):
@@ -707,6 +710,12 @@ def plan_hops(
     K = len(start)
     r = robot.radius_m
     fuel = _fuel(fuel_kg, K, robot)
+    if K > _PLAN_BLOCK:  # hops are planned one by one: blocks bound the temporaries
+        on = np.broadcast_to(np.asarray(target_on_floor, dtype=bool), (K,))
+        parts = [plan_hops(cave, start[sl], target[sl], fuel[sl], robot, g, cfg, on[sl])
+                 for sl in (slice(lo, lo + _PLAN_BLOCK) for lo in range(0, K, _PLAN_BLOCK))]
+        return HopPlan(*(np.concatenate([getattr(p, f.name) for p in parts])
+                         for f in fields(HopPlan)))
     d, R, u = _geometry(start, target)
     dz = d[:, 2]
     left = u[:, _LEFT_PERM] * _LEFT_SIGN

@@ -60,6 +60,7 @@ _NONE, _HOP, _TRAVEL = int(Act.NONE), int(Act.HOP), int(Act.TRAVEL)
 _STREAMS = ("hops", "faults", "radio", "policy")
 _PLAN_FIELDS = tuple(f.name for f in fields(HopPlan))
 _PLAN_MEMO = 4096  # hop plans remembered (about 1 kB each)
+_PLAN_MEMO_BATCH = 256  # larger batches (a team's travels) are planned without the memo
 
 
 @dataclass(frozen=True)
@@ -400,9 +401,15 @@ class World:
         """Mesh-checked hops (`physics.hop.plan_hops`) in this cave with this robot, memoised
         by (start, target, propellant). The planner is deterministic and plans each row on its
         own, so a hop asked about twice (an env's action mask, then the order itself) is
-        planned once with bit-identical results. Bounded: the memo is dropped when full."""
+        planned once with bit-identical results. Only small batches (what a step of a few
+        free robots asks) go through the memo; it holds copies of rows, at most _PLAN_MEMO,
+        and is dropped when full."""
+        fuel_kg = np.asarray(fuel_kg, np.float64)
+        if len(starts) == 0 or len(starts) > _PLAN_MEMO_BATCH:
+            return plan_hops(self.cave, starts, ends, fuel_kg=fuel_kg, robot=self.robot,
+                             g=self.g, config=self.hop_config)
         keys = [a.tobytes() + b.tobytes() + f.tobytes()
-                for a, b, f in zip(starts, ends, np.asarray(fuel_kg, np.float64), strict=True)]
+                for a, b, f in zip(starts, ends, fuel_kg, strict=True)]
         rows = [self.plan_memo.get(k) for k in keys]
         miss = [j for j, r in enumerate(rows) if r is None]
         if miss:
@@ -411,11 +418,10 @@ class World:
                             g=self.g, config=self.hop_config)
             if len(self.plan_memo) + len(miss) > _PLAN_MEMO:
                 self.plan_memo.clear()
+            # Copies: a view would keep the whole batch's arrays alive as long as the memo.
             cols = [getattr(new, f) for f in _PLAN_FIELDS]
             for r, j in enumerate(miss):
-                rows[j] = self.plan_memo[keys[j]] = tuple(c[r] for c in cols)
-        if not rows:
-            return plan_hops(self.cave, starts, ends, robot=self.robot, g=self.g)
+                rows[j] = self.plan_memo[keys[j]] = tuple(c[r].copy() for c in cols)
         return HopPlan(*(np.array(col) for col in zip(*rows, strict=True)))
 
     def hops_feasible(self, robots: np.ndarray, targets: np.ndarray) -> np.ndarray:

@@ -301,6 +301,30 @@ def _check_arcs_stay_free(which, seed, max_hop):
     assert np.allclose(pts[:, -1], p.target[ok], atol=1e-6)
 
 
+def test_hops_are_planned_one_by_one(monkeypatch):
+    """A hop's plan does not depend on the batch around it (the World's memo and the
+    planner's blocks rely on it): a batch planned whole, in blocks and one at a time agree."""
+    import caveswarm.physics.hop as hop
+
+    cave = _cave(1)
+    rng = np.random.default_rng(3)
+    K = 30
+    s0 = rng.uniform(5.0, 110.0, K)
+    s1 = np.clip(s0 + rng.uniform(-25.0, 25.0, K), 3.0, 115.0)
+    a = rest_position(cave, cave.floor_point(s0, 0, rng.uniform(-0.3, 0.3, K))[:, :2])
+    b = rest_position(cave, cave.floor_point(s1, 0, rng.uniform(-0.3, 0.3, K))[:, :2])
+    b[::6, 2] += 1.0  # some targets off the floor: refused rows in every block
+    whole = plan_hops(cave, a, b)
+    monkeypatch.setattr(hop, "_PLAN_BLOCK", 7)
+    blocks = plan_hops(cave, a, b)
+    single = [plan_hops(cave, a[i : i + 1], b[i : i + 1]) for i in range(K)]
+    for f in ("reason", "v0_vec", "t_flight_s", "propellant_kg", "apex_m"):
+        np.testing.assert_array_equal(getattr(blocks, f), getattr(whole, f))
+        np.testing.assert_array_equal(np.concatenate([getattr(p, f) for p in single]),
+                                      getattr(whole, f))
+    assert whole.feasible.any() and not whole.feasible.all()  # both kinds of row are covered
+
+
 # ------------------------------------------------------------------ execution noise
 
 
