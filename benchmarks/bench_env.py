@@ -19,8 +19,8 @@ import time
 import warnings
 
 import numpy as np
+from _util import report
 
-from benchmarks._util import report
 from caveswarm.env import parallel_env
 
 TARGET = 20_000.0  # agent-steps/s at 36 robots (issue 7)
