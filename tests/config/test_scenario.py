@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import pytest
-from hypothesis import given
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from caveswarm.config import SCENARIO_DIR, Scenario
@@ -54,6 +54,8 @@ def test_bad_toml_and_missing_file(tmp_path):
         Scenario.load(tmp_path / "missing.toml")
 
 
+# Generating nested dictionaries can be slow on a cold, shared machine: not the test's concern.
+@settings(suppress_health_check=[HealthCheck.too_slow], deadline=None)
 @given(st.dictionaries(st.sampled_from(["seed", "name", "team", "mission", "radio"]),
                        st.one_of(st.integers(), st.floats(), st.text(max_size=5),
                                  st.dictionaries(st.text(max_size=8), st.integers(),
