@@ -180,11 +180,8 @@ def _arc_feasible(R, dz, cap, t):
     return (cap >= np.maximum(dz, 0.0) - 1e-9) & ((t > 0.0) | (R == 0.0))
 
 
-def _ballistic(range_m, dz_m, max_apex_m, g, exact=False):
-    """Min-speed arc components (vx, vz, t, apex, feasible); see `ballistic_min_dv`.
-
-    ``exact``: return the arc whose apex is exactly the cap even when the optimum is lower
-    (the steeper, costlier arcs that clear floor obstacles)."""
+def _ballistic(range_m, dz_m, max_apex_m, g):
+    """Min-speed arc components (vx, vz, t, apex, feasible); see `ballistic_min_dv`."""
     R = np.abs(np.asarray(range_m, dtype=float))
     dz = np.asarray(dz_m, dtype=float)
     cap = np.asarray(max_apex_m, dtype=float)
@@ -192,7 +189,7 @@ def _ballistic(range_m, dz_m, max_apex_m, g, exact=False):
     g = float(g)
     vx_free, vz_free, apex_free = _free_arc(R, dz, g)
     vx_cap, vz_cap, _ = _capped_arc(R, dz, cap, g)
-    limited = (apex_free > cap) | exact
+    limited = apex_free > cap
     vx = np.where(limited, vx_cap, vx_free)
     vz = np.where(limited, vz_cap, vz_free)
     apex = np.where(limited, np.maximum(cap, 0.0), apex_free)
