@@ -264,21 +264,22 @@ class Cave:
         """Unsigned distance to the surface, capped at `cap` (see `clearance` and `_surface`).
 
         The search ball has radius b + r_small around each point, b an upper bound on the
-        distance: the cap or the nearest vertex's distance, whichever is smaller; without a cap
-        the exact distance to the faces around that vertex. Any such b gives the same answer,
+        distance: the cap, or without one the exact distance to the faces around the nearest
+        vertex. Any such b gives the same answer,
         min(cap, nearest candidate), since every face within b of the point is a candidate;
         the plane test then drops candidates that cannot be the nearest.
         """
         s = self._surface
-        dv, v = s["vertices"].query(p)
         if cap is None:  # tighten: a search ball of the vertex distance can be large
+            _, v = s["vertices"].query(p)
             bound = self._incident_distance(p, v)
             best = np.full(len(p), np.inf)
             reach = bound
-        else:  # the cap is mostly the tighter bound; tightening would cost a second pass
-            bound = np.minimum(dv, cap)
+        else:  # the cap is the bound: a nearest-vertex query far from the walls costs more
+            # than the few extra candidates it would save near them
+            bound = cap
             best = cap ** 2
-            reach = np.minimum(dv, np.abs(cap))  # the answer is at most this
+            reach = np.abs(cap)  # the answer is at most this
         lists = s["centroids"].query_ball_point(p, bound + s["r_small"] + 1e-9)
         counts = np.fromiter(map(len, lists), np.int64, len(lists))
         owner = np.repeat(np.arange(len(p)), counts)

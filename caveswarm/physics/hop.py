@@ -508,11 +508,11 @@ def _check_arcs(
     """Check arcs against the mesh. Returns (ok, ceiling_fail, end_bad), bool arrays (K,);
     ``u`` (K,3) is the horizontal unit vector along each hop, ``left`` the one left of it;
     ``ceiling_fail`` marks failed arcs whose first failure is on rock above the robot;
-    ``end_bad`` (only with ``check_end``) marks targets where a resting robot would overlap
-    rock (within r - contact_tol of it), e.g. beside a boulder.
+    ``end_bad`` (only with ``check_end``) marks arcs to targets where a resting robot would
+    overlap rock (within r - contact_tol of it), e.g. beside a boulder.
 
-    ``hop`` (K,) groups several candidate arcs of one hop (ids 0..H-1, each group contiguous
-    and cheapest first; default: every arc its own hop). Arcs after the first that passes
+    ``hop`` (K,) groups several candidate arcs of one hop (ids 0..H-1 in order, each group
+    contiguous and cheapest first; default: every arc its own hop). Arcs after the first that passes
     in their group are left undecided (ok and ceiling_fail False): they cannot be chosen.
 
     The swept robot ball is checked with occlusion rays on the chords between samples: the
@@ -524,10 +524,13 @@ def _check_arcs(
     """
     K = len(start)
     n = cfg.n_samples
+    hop = np.arange(K) if hop is None else hop
     pts, need = _arc_samples(start, target, u, vx, vz, t, g, r, cfg)
-    # Segments: centre chords (K, n-1), ring chords (8, K, n-1), end rays (K, 81).
+    # The end rays depend on the target only: cast them once per hop, from its first arc.
+    ends = target[np.concatenate([[True], hop[1:] != hop[:-1]])] if check_end else target[:0]
+    # Segments: centre chords (K, n-1), ring chords (8, K, n-1), end rays (hops, 81).
     n_chord = K * (n - 1) * 9
-    n_end = K * len(_END_RAYS) if check_end else 0
+    n_end = len(ends) * len(_END_RAYS)
     seg_a, seg_b = np.empty((n_chord + n_end, 3)), np.empty((n_chord + n_end, 3))
     _chord_rays(seg_a[:n_chord], seg_b[:n_chord], pts, need, left)
     if check_end:
@@ -535,16 +538,16 @@ def _check_arcs(
         # rays of length r - contact_tol from the target centre: straight down and 16
         # azimuths at -60, -40, -20, 0 and +40 deg (they stay clear of a flat floor r below;
         # the steep ones catch a robot perched on the flank of a boulder).
-        shape = (K, len(_END_RAYS), 3)
-        seg_a[n_chord:].reshape(shape)[:] = target[:, None, :]
+        shape = (len(ends), len(_END_RAYS), 3)
+        seg_a[n_chord:].reshape(shape)[:] = ends[:, None, :]
         reach = (r - cfg.contact_tol_m) * _END_RAYS
-        np.add(target[:, None, :], reach, out=seg_b[n_chord:].reshape(shape))
+        np.add(ends[:, None, :], reach, out=seg_b[n_chord:].reshape(shape))
     blocked = np.asarray(cave.occluded(seg_a, seg_b))
     ring_hit = blocked[K * (n - 1) : n_chord].reshape(8, K, n - 1)
     chord_hit = blocked[: K * (n - 1)].reshape(K, n - 1) | _any(ring_hit, axis=0)
     chord_bad = _any(chord_hit, axis=1)
     if check_end:
-        end_bad = _any(blocked[n_chord:].reshape(K, -1), axis=1)
+        end_bad = _any(blocked[n_chord:].reshape(len(ends), -1), axis=1)[hop]
     else:
         end_bad = np.zeros(K, dtype=bool)
 
@@ -552,7 +555,6 @@ def _check_arcs(
     sp = pts[:, idx]
     decided = ~chord_bad & ~end_bad  # chord-free arcs: the clearance decides
     if idx.size:
-        hop = np.arange(K) if hop is None else hop
         slack, decided = _clearance_slack(cave, sp, need[:, idx], decided, hop)
         ok = decided & _all(slack >= -1e-6, axis=1)  # NaN counts as failure; 1 um for rounding
     else:
@@ -691,8 +693,9 @@ def plan_hops(
     plan line (minus r and margin) give candidate arcs (the unconstrained optimum, arcs just
     under the lowest ceiling over the line, a ladder down to flat arcs, and three arcs steeper
     than the optimum for obstacles on the floor). Each is solved in closed form
-    (`ballistic_min_dv`), candidates are sorted by delta-v per hop, and in stages the cheapest
-    unchecked candidates of every unresolved hop (see `_stage_width`) are checked in one
+    (`ballistic_min_dv`), repeats are dropped, candidates are sorted by delta-v per hop, and
+    in stages the cheapest unchecked candidates of every unresolved hop (in the first stage
+    up to the one likely to pass, see `_first_widths`; then `_stage_width`) are checked in one
     batched call: clearance >= r + margin (ramped in the contact zones) at the samples and no
     occlusion on the chords between them (see `_check_arcs`). The cheapest candidate passing
     is the hop.
@@ -727,7 +730,7 @@ def plan_hops(
         off = on_floor & ~(np.abs(target[:, 2] - (fz + r)) <= cfg.floor_tol_m)
         reason[off] = _OFF_FLOOR
 
-    h_lo, h_min, h_hi = _apex_range(cave, start, d, left, r, cfg, reason)
+    h_lo, h_min, h_hi, ceil = _apex_range(cave, start, d, left, r, cfg, reason)
     free, (cvx, cvz, ct, capex), cost = _candidate_arcs(R, dz, h_lo, h_min, h_hi, g, cfg)
     order = np.argsort(cost, axis=1, kind="stable")
 
@@ -736,20 +739,27 @@ def plan_hops(
     any_ceiling = np.zeros(K, dtype=bool)
     any_tried = np.zeros(K, dtype=bool)
     n_live = np.add.reduce(np.isfinite(cost), axis=1)  # admissible candidates sort first
-    j = 0  # candidates 0..j-1 of every pending hop are checked and failed
+    done = np.zeros(K, dtype=np.int64)  # candidates checked (and failed) per hop
+    width = _first_widths(start[:, 2], ceil, cvz, ct, order, n_live, g, r, cfg)
+    first = True
     while True:
-        rows = (pending & (n_live > j)).nonzero()[0]
+        rows = (pending & (n_live > done)).nonzero()[0]
         if rows.size == 0:
             break
-        width = _stage_width(j, rows.size, int(np.maximum.reduce(n_live[rows])) - j)
-        span = order[rows, j : j + width]  # (R, B) the next candidates, cheapest first
-        pair = (np.arange(j, j + span.shape[1]) < n_live[rows, None]).nonzero()
+        n_left = n_live[rows] - done[rows]
+        if first:
+            w = np.minimum(width[rows], n_left)
+        else:
+            w = np.minimum(_stage_width(rows.size, int(np.maximum.reduce(n_left))), n_left)
+        col = done[rows, None] + np.arange(int(np.maximum.reduce(w)))
+        span = np.take_along_axis(order[rows], np.minimum(col, order.shape[1] - 1), axis=1)
+        pair = (col < (done[rows] + w)[:, None]).nonzero()  # (R, B): the next, cheapest first
         pr, pc = rows[pair[0]], span[pair]
         ok, ceil_fail, end_bad = _check_arcs(
             cave, start[pr], target[pr], u[pr], left[pr],
-            cvx[pr, pc], cvz[pr, pc], ct[pr, pc], g, r, cfg, check_end=(j == 0), hop=pair[0],
+            cvx[pr, pc], cvz[pr, pc], ct[pr, pc], g, r, cfg, check_end=first, hop=pair[0],
         )  # fmt: skip
-        if end_bad.any():  # only in the first stage, one candidate per hop
+        if end_bad.any():  # only in the first stage
             bad_rows = pr[end_bad]
             reason[bad_rows] = np.where(on_floor[bad_rows], _OFF_FLOOR, _BLOCKED)
             pending[bad_rows] = False
@@ -765,7 +775,8 @@ def plan_hops(
         vx[good], vz[good] = cvx[good, c], cvz[good, c]
         tt[good], apex[good] = ct[good, c], capex[good, c]
         pending[good] = False
-        j += width
+        done[rows] += w
+        first = False
 
     rest = pending.nonzero()[0]
     if rest.size:
@@ -785,23 +796,38 @@ def plan_hops(
 _STAGE_CHECKS = 16
 
 
-def _stage_width(j: int, n_hops: int, n_left: int) -> int:
-    """Candidates checked per hop in stage ``j`` of `plan_hops` (``n_left``: most left).
+def _first_widths(start_z, ceil, cvz, ct, order, n_live, g, r, cfg: HopConfig):
+    """Candidates per hop (K,) checked in the first stage of `plan_hops`: up to the
+    cheapest whose arc stays under the ceiling heights ``ceil`` (K, m) sampled over the plan
+    line (minus r and margin), at most _STAGE_CHECKS.
 
-    The cheapest candidate passes for most hops (stage 0 checks only it), but a hop that
-    fails it often fails many more (a long hop under a low roof tries arc after arc down the
-    ladder). A stage costs a fixed round of numpy work and cave queries; each candidate
-    costs its rays. So the few hops left check several candidates per stage (their
-    clearance still one at a time, see `_clearance_slack`); many hops left, one each. The
-    plan is the same either way: the cheapest passing candidate wins.
+    Only a guess of which candidate will pass (the arc check decides), but a good one: a
+    long hop whose optimum rises into a roof lower over part of the line fails arc after
+    arc, and checking the arcs up to the likely one now saves a whole later stage. The plan
+    is the same either way: every cheaper candidate is checked too.
     """
-    if j == 0:
-        return 1
+    tau = ct[:, :, None] * _unit_grid(ceil.shape[1])  # (K, C, m): times over the line
+    rise = cvz[:, :, None] * tau - (0.5 * g) * tau * tau
+    room = ceil - (start_z + r + cfg.margin_m)[:, None]
+    under = _all(rise <= room[:, None, :], axis=2)  # NaN arcs are never under
+    under = np.take_along_axis(under, order, axis=1) & (np.arange(order.shape[1]) < n_live[:, None])
+    return np.minimum(np.argmax(under, axis=1), _STAGE_CHECKS - 1) + 1
+
+
+def _stage_width(n_hops: int, n_left: int) -> int:
+    """Candidates checked per hop in a later stage of `plan_hops` (``n_left``: most left).
+
+    A stage costs a fixed round of numpy work and cave queries; each candidate costs its
+    rays. So the few hops left check several candidates per stage (their clearance still
+    one at a time, see `_clearance_slack`); many hops left, one each. The plan is the same
+    either way: the cheapest passing candidate wins.
+    """
     return max(1, min(n_left, _STAGE_CHECKS // n_hops))
 
 
 def _apex_range(cave: CaveLike, start, d, left, r, cfg: HopConfig, reason):
-    """Bounds (h_lo, h_min, h_hi) (K,) of the apex cap above the launch (m); marks hops off
+    """Bounds (h_lo, h_min, h_hi) (K,) of the apex cap above the launch (m) and the ceiling
+    heights (K, n_line_samples) over the line they come from (m); marks hops off
     the cave's plan (BLOCKED) and under too low a ceiling (CEILING_TOO_LOW) in ``reason``.
 
     Ceiling over two lines beside the straight plan line at the robot's half-width (arched
@@ -823,7 +849,7 @@ def _apex_range(cave: CaveLike, start, d, left, r, cfg: HopConfig, reason):
     h_hi, h_min = top - r - cfg.margin_m - start[:, 2]
     h_lo = np.maximum(d[:, 2], 0.0)
     reason[(reason == _OK) & (h_hi < h_lo - 1e-9)] = _CEILING
-    return h_lo, h_min, h_hi
+    return h_lo, h_min, h_hi, ceil
 
 
 def _candidate_arcs(R, dz, h_lo, h_min, h_hi, g, cfg: HopConfig):
@@ -860,7 +886,20 @@ def _candidate_arcs(R, dz, h_lo, h_min, h_hi, g, cfg: HopConfig):
     ok[:, C:] &= (apex_f < h_hi)[:, None]
     v0 = np.hypot(cand[0], cand[1])
     ok &= v0 <= cfg.max_launch_speed_mps
-    return free, cand, np.where(ok, v0, np.inf)
+    # Repeats: every cap at or above the optimum's apex gives the free optimum, and equal
+    # caps give equal arcs. A repeat passes or fails its check exactly as its first
+    # admissible copy, which sorts first (equal cost, and the sort is stable): checking it
+    # again would only cost time.
+    arc = np.where(limited, caps, np.inf)
+    same = arc[:, :, None] == arc[:, None, :]  # [k, i, j]
+    repeat = _any(same & _earlier(caps.shape[1]) & ok[:, None, :], axis=2)
+    return free, cand, np.where(ok & ~repeat, v0, np.inf)
+
+
+@lru_cache(maxsize=4)
+def _earlier(n: int) -> np.ndarray:
+    """(n, n) bool: [i, j] is j < i (read-only)."""
+    return _frozen(np.tri(n, k=-1, dtype=bool))
 
 
 # ----------------------------------------------------------------------------- execution
