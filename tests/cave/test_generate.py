@@ -71,11 +71,13 @@ def test_kazumura_full_length():
 def test_guarantees_over_random_specs(
     seed, width, aspect, sinuosity, rough, branches, boulders, floor_fraction, roof
 ):
+    # Height >= 1.2 m: branches (0.7 of the size) must still fit the robot (0.75 m).
+    height = max(width * aspect, 1.2)
     spec = preset(
         "paper",
         length_m=150.0,
         width_m=width,
-        height_m=max(width * aspect, 1.0),
+        height_m=height,
         sinuosity=sinuosity,
         min_bend_radius_m=1.5 * width + rough,
         meander_wavelength_m=max(60.0, 6 * width),
@@ -85,7 +87,7 @@ def test_guarantees_over_random_specs(
         boulders_per_100m=boulders,
         floor_fraction=floor_fraction,
         roof_exponent=roof,
-        skylight_depth_m=max(width * aspect, 1.0) + 5.0,
+        skylight_depth_m=height + 5.0,
         station_step_m=0.5,
         ring_vertices=24,
     )
