@@ -370,7 +370,8 @@ class World:
         if not flown:
             return
         rows = np.concatenate([first[j] + np.arange(k) for j, k in flown])
-        out = execute_hops(_subset_plan(plan, rows), self.rng["hops"], self.g,
+        flown_plan = plan if rows.size == len(ends) else _subset_plan(plan, rows)
+        out = execute_hops(flown_plan, self.rng["hops"], self.g,
                            fuel_kg=fuel[owner[rows]], robot=self.robot,
                            mid_course=self.options.mid_course, config=self.hop_config)
         last = np.cumsum([k for _, k in flown]) - 1
@@ -411,17 +412,22 @@ class World:
         keys = [a.tobytes() + b.tobytes() + f.tobytes()
                 for a, b, f in zip(starts, ends, fuel_kg, strict=True)]
         rows = [self.plan_memo.get(k) for k in keys]
-        miss = [j for j, r in enumerate(rows) if r is None]
+        miss: dict[bytes, int] = {}  # a hop asked twice in one batch is planned once
+        for j, (k, row) in enumerate(zip(keys, rows, strict=True)):
+            if row is None:
+                miss.setdefault(k, j)
         if miss:
-            m = np.array(miss)
+            m = np.fromiter(miss.values(), np.int64, len(miss))
             new = plan_hops(self.cave, starts[m], ends[m], fuel_kg=fuel_kg[m], robot=self.robot,
                             g=self.g, config=self.hop_config)
             if len(self.plan_memo) + len(miss) > _PLAN_MEMO:
                 self.plan_memo.clear()
             # Copies: a view would keep the whole batch's arrays alive as long as the memo.
             cols = [getattr(new, f) for f in _PLAN_FIELDS]
-            for r, j in enumerate(miss):
-                rows[j] = self.plan_memo[keys[j]] = tuple(c[r].copy() for c in cols)
+            for r, k in enumerate(miss):
+                self.plan_memo[k] = tuple(c[r].copy() for c in cols)
+            rows = [self.plan_memo[k] if row is None else row
+                    for k, row in zip(keys, rows, strict=True)]
         return HopPlan(*(np.array(col) for col in zip(*rows, strict=True)))
 
     def hops_feasible(self, robots: np.ndarray, targets: np.ndarray) -> np.ndarray:
