@@ -34,6 +34,7 @@ def train(variant: str, timesteps: int, seed: int = 0, **env_kwargs):
     """A PPO model trained for `timesteps` agent-steps, and its (timestep, return) curve."""
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.logger import Logger
 
     curve: list[tuple[int, float]] = []
 
@@ -63,6 +64,9 @@ def train(variant: str, timesteps: int, seed: int = 0, **env_kwargs):
         verbose=0,
         device="cpu",
     )
+    # SB3's default logger makes an empty folder in the temp dir on every learn(); the
+    # learning curve is all we keep.
+    model.set_logger(Logger(folder=None, output_formats=[]))
     model.learn(total_timesteps=timesteps, callback=Curve())
     vec.close()
     return model, curve
