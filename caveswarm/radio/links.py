@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import functools
 import math
+import weakref
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -99,15 +100,16 @@ def candidate_pairs(
     Pairs involving a node with ``alive == False`` are left out. Sorted by (i, j) so that the
     output, and any random draws made per pair, do not depend on the KD-tree's internal order.
     """
-    pairs, dist, _, _ = _pairs_within(_check_positions(positions_m), max_range_m, alive)
-    return pairs, dist
+    pos = _check_positions(positions_m)
+    keys = _pair_keys(pos, max_range_m, alive)
+    if keys.size == 0:
+        return np.zeros((0, 2), np.int64), np.zeros(0)
+    pairs = _split(keys, pos.shape[0])
+    return pairs, _distances(pos[pairs[:, 0]], pos[pairs[:, 1]])
 
 
-def _pairs_within(
-    pos: np.ndarray, max_range_m: float, alive: np.ndarray | None
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """`candidate_pairs` on checked positions, plus the pairs' end points a = pos[i], b = pos[j]
-    (the link models' occlusion queries reuse them)."""
+def _pair_keys(pos: np.ndarray, max_range_m: float, alive: np.ndarray | None) -> np.ndarray:
+    """Keys i * n + j (i < j), sorted, of the pairs of alive nodes closer than `max_range_m`."""
     n = pos.shape[0]
     idx = None  # None: every node takes part, a tree index is a node index
     if alive is not None:
@@ -116,24 +118,110 @@ def _pairs_within(
             idx = np.flatnonzero(alive)
     sub = pos if idx is None else pos[idx]
     if sub.shape[0] < 2:
-        return _no_pairs()
+        return np.zeros(0, np.int64)
     pairs = cKDTree(sub).query_pairs(max_range_m, output_type="ndarray").astype(np.int64)
     if pairs.size == 0:
-        return _no_pairs()
+        return np.zeros(0, np.int64)
     if idx is not None:
         pairs = idx[pairs]
     # query_pairs gives i < j; idx is increasing, so that survives the mapping. Sort on one
     # integer key (np.lexsort on two columns is 40 times slower at 30k pairs).
-    i, j = np.divmod(np.sort(pairs[:, 0] * n + pairs[:, 1]), n)
-    a, b = pos[i], pos[j]
+    return np.sort(pairs[:, 0] * n + pairs[:, 1])
+
+
+def _split(keys: np.ndarray, n: int) -> np.ndarray:
+    """Pairs (M, 2) [i, j] of keys i * n + j (one divmod straight into the columns)."""
+    pairs = np.empty((keys.shape[0], 2), np.int64)
+    np.divmod(keys, n, out=(pairs[:, 0], pairs[:, 1]))
+    return pairs
+
+
+def _distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """|b - a| per row: exactly what np.linalg.norm(b - a, axis=1) computes, without its
+    dispatch overhead."""
     d = b - a
-    # exactly what np.linalg.norm(d, axis=1) computes, without its dispatch overhead
-    dist = np.sqrt(np.add.reduce(d * d, axis=1))
-    return np.stack([i, j], axis=1), dist, a, b
+    return np.sqrt(np.add.reduce(d * d, axis=1))
 
 
-def _no_pairs() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    return np.zeros((0, 2), np.int64), np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3))
+def _measure(
+    pos: np.ndarray, i: np.ndarray, j: np.ndarray, cave: Occluder | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Distance (M,) and blocked line of sight (M,) of the pairs (i, j); ``cave=None``: open."""
+    a, b = pos[i], pos[j]
+    if cave is None:
+        return _distances(a, b), np.zeros(i.shape[0], bool)
+    return _distances(a, b), np.asarray(cave.occluded(a, b), dtype=bool)
+
+
+class LosCache:
+    """The distances and line-of-sight answers of the latest link-model call, so that the next
+    call asks the cave only about the pairs with an end point that moved.
+
+    Both depend on the two end points' positions and the cave alone (the cave's mesh never
+    changes), so an answer is reused only for a pair listed last time whose two positions are
+    the same bytes now, asked of the same cave; every batch element of an occlusion query is
+    answered on its own (one ray each), so the answers are bit for bit those of a fresh query.
+    It keeps the latest call's pairs only (at most one entry per node pair), as plain arrays
+    and a weak reference to the cave, which `copy.deepcopy` shares rather than copies (a deep
+    copy of a World gets its own arrays and still recognises the cave if the copy shares it).
+    """
+
+    def __init__(self) -> None:
+        self._cave: Callable[[], object] | None = None  # weak reference; None: nothing known
+        self._pos = np.zeros((0, 3))  # positions of the latest call
+        self._keys = np.zeros(0, np.int64)  # its pairs, i * n + j, sorted
+        self._dist = np.zeros(0)
+        self._blocked = np.zeros(0, bool)
+
+    def measure(
+        self, pos: np.ndarray, keys: np.ndarray, i: np.ndarray, j: np.ndarray, cave: Occluder | None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """`_measure` of the pairs (i, j) (keys i * n + j, sorted), reusing what is known."""
+        pos = np.ascontiguousarray(pos, dtype=np.float64)
+        at, known = self._lookup(pos, keys, i, j, cave)
+        if known.any():
+            dist, blocked = self._dist[at], self._blocked[at]
+            fresh = np.flatnonzero(~known)
+            if fresh.size:
+                dist[fresh], blocked[fresh] = _measure(pos, i[fresh], j[fresh], cave)
+        else:
+            dist, blocked = _measure(pos, i, j, cave)
+        self._cave = _weak(cave)
+        self._pos, self._keys, self._dist, self._blocked = pos.copy(), keys, dist, blocked
+        # the caller may keep (and even change) what it is given: the stored arrays stay apart
+        return dist.copy(), blocked.copy()
+
+    def _lookup(
+        self, pos: np.ndarray, keys: np.ndarray, i: np.ndarray, j: np.ndarray, cave: Occluder | None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Where each pair sits in the stored arrays, and whether its stored answer holds."""
+        old = self._keys
+        same_cave = self._cave is not None and self._cave() is (_OPEN if cave is None else cave)
+        if not same_cave or pos.shape != self._pos.shape or old.size == 0:
+            return np.zeros(keys.size, np.int64), np.zeros(keys.size, bool)
+        # exact bytes: -0.0 and 0.0 count as a move
+        moved = (pos.view(np.int64) != self._pos.view(np.int64)).any(axis=1)
+        at = np.searchsorted(old, keys)
+        at[at == old.size] = 0
+        known = old[at] == keys
+        known &= ~moved[i]
+        known &= ~moved[j]
+        return at, known
+
+
+class _Open:
+    """Stands for ``cave=None`` (open space) in a `LosCache`."""
+
+
+_OPEN = _Open()
+
+
+def _weak(cave: Occluder | None) -> Callable[[], object] | None:
+    """A weak reference to the cave (None for one that cannot be weakly referenced: not cached)."""
+    try:
+        return weakref.ref(_OPEN if cave is None else cave)
+    except TypeError:
+        return None
 
 
 def _empty_links(n: int) -> Links:
@@ -148,12 +236,15 @@ def disk_los(
     range_m: float = PAPER_RANGE_M,
     rate_bps: float = DEFAULT_RATE_BPS,
     alive: np.ndarray | None = None,
+    los_cache: LosCache | None = None,
 ) -> Links:
     """The paper's radio: a link wherever two nodes are within `range_m` and in line of sight.
 
     Range 30 m is the paper's (SphereX, 2.4 GHz S-band); the paper gives no bit rate, so
     `rate_bps` defaults to DARPA SubT's 1 Mbit/s cap. ``cave=None`` means open space (no
     occlusion). Nodes with ``alive == False`` have no links. Every link has quality 1.
+    ``los_cache``: reuse the line of sight of pairs that did not move since its last call (the
+    same links as without it, computed faster when few nodes move between calls).
     """
     if not (isinstance(range_m, int | float) and math.isfinite(range_m) and range_m > 0):
         raise ConfigError("radio.range_m", range_m, "must be a positive finite number of metres")
@@ -161,11 +252,16 @@ def disk_los(
         raise ConfigError("radio.rate_bps", rate_bps, "must be a positive finite bit rate")
     pos = _check_positions(positions_m)
     n = pos.shape[0]
-    pairs, dist, a, b = _pairs_within(pos, range_m, alive)
-    if pairs.shape[0] == 0:
+    keys = _pair_keys(pos, range_m, alive)
+    if keys.size == 0:
         return _empty_links(n)
-    if cave is not None:
-        blocked = np.asarray(cave.occluded(a, b), dtype=bool)
+    pairs = _split(keys, n)
+    i, j = pairs[:, 0], pairs[:, 1]
+    if los_cache is None:
+        dist, blocked = _measure(pos, i, j, cave)
+    else:
+        dist, blocked = los_cache.measure(pos, keys, i, j, cave)
+    if blocked.any():
         keep = ~blocked
         pairs, dist = pairs[keep], dist[keep]
     m = pairs.shape[0]
@@ -286,6 +382,7 @@ def log_distance(
     params: LogDistanceParams | None = None,
     rng: np.random.Generator | None = None,
     alive: np.ndarray | None = None,
+    los_cache: LosCache | None = None,
 ) -> Links:
     """Log-distance path loss with LOS/NLOS exponents, shadowing, noise floor and PER.
 
@@ -293,23 +390,27 @@ def log_distance(
     given (never from global random state): without it the model is deterministic. A pair is
     listed when within ``max_range_m`` and its packet delivery ratio is at least
     ``min_quality``. ``rate_bps`` is the capacity cap; the link's goodput is rate x quality.
+    ``los_cache`` as for `disk_los`.
     """
     p = params if params is not None else LogDistanceParams()
     pos = _check_positions(positions_m)
     n = pos.shape[0]
-    pairs, dist, a, b = _pairs_within(pos, p.max_range_m, alive)
-    if pairs.shape[0] == 0:
+    keys = _pair_keys(pos, p.max_range_m, alive)
+    if keys.size == 0:
         return _empty_links(n)
-    if cave is not None:
-        los = ~np.asarray(cave.occluded(a, b), dtype=bool)
+    pairs = _split(keys, n)
+    i, j = pairs[:, 0], pairs[:, 1]
+    if los_cache is None:
+        dist, blocked = _measure(pos, i, j, cave)
     else:
-        los = np.ones(pairs.shape[0], bool)
+        dist, blocked = los_cache.measure(pos, keys, i, j, cave)
+    los = ~blocked
     if p.nlos == "exponent":
         exponent = np.where(los, p.n_los, p.n_nlos)
     else:
         if cave is None or not hasattr(cave, "locate"):
             raise ConfigError("radio.nlos", "corners", "needs a cave with locate() and passages")
-        corners = corner_count(cave, a, b, p.corner_angle_rad)
+        corners = corner_count(cave, pos[i], pos[j], p.corner_angle_rad)
         # a blocked path with no centreline turning (a boulder, a rise) still costs one corner
         corners = np.where(los, corners, np.maximum(corners, 1.0))
         exponent = p.n_los + p.corner_exponent * np.minimum(corners, p.max_corners)

@@ -30,6 +30,8 @@ HOP_TIEBREAK = 1e-9
 # Up to this many links `adjacency` builds its CSR matrix directly (measured crossover with
 # scipy's COO -> CSR conversion: about 2000 links).
 _DIRECT_CSR_MAX_LINKS = 1024
+# Node counts whose indices fit the int32 that scipy stores small matrices' indices in.
+_INT32_NODES = 1 << 31
 
 
 def adjacency(links: Links, weight: str = "hops") -> csr_matrix:
@@ -48,6 +50,8 @@ def adjacency(links: Links, weight: str = "hops") -> csr_matrix:
         raise ConfigError("radio.route_metric", weight, "must be 'hops', 'quality' or 'distance'")
     i, j = links.pairs[:, 0], links.pairs[:, 1]
     n = links.n_nodes
+    if weight == "hops" and links.n_links <= _DIRECT_CSR_MAX_LINKS and n < _INT32_NODES:
+        return _unit_csr(links.pairs, n)
     rows, cols, data = np.concatenate([i, j]), np.concatenate([j, i]), np.concatenate([w, w])
     if links.n_links > _DIRECT_CSR_MAX_LINKS:
         return csr_matrix((data, (rows, cols)), shape=(n, n))
@@ -64,6 +68,37 @@ def adjacency(links: Links, weight: str = "hops") -> csr_matrix:
     indptr = np.zeros(n + 1, np.int64)
     np.cumsum(np.bincount(rows, minlength=n), out=indptr[1:])
     return csr_matrix((data[order], cols[order], indptr), shape=(n, n))
+
+
+def _unit_csr(pairs: np.ndarray, n: int) -> csr_matrix:
+    """`adjacency` with weight 1 on every link, for a team's graph (up to a thousand links).
+
+    Every entry is 1, so sorting the keys (row * n + column) of both directions is all the
+    ordering there is: no argsort and no gathers. The same canonical matrix as the general path.
+    """
+    i, j = pairs[:, 0].astype(np.int64, copy=False), pairs[:, 1].astype(np.int64, copy=False)
+    key = np.concatenate([i * n + j, j * n + i])
+    key.sort()
+    data = np.ones(key.size)
+    if key.size > 1 and (key[1:] == key[:-1]).any():
+        # repeated entries (a pair listed twice, a self-link): scipy's conversion sums them
+        return csr_matrix((data, (np.concatenate([i, j]), np.concatenate([j, i]))), shape=(n, n))
+    # int32 indices, as scipy would narrow them to anyway (after scanning them for their range)
+    indptr = np.zeros(n + 1, np.int32)
+    # a link adds one entry to the row of each of its two ends
+    np.cumsum(np.bincount(pairs.ravel(), minlength=n), out=indptr[1:], dtype=np.int32)
+    return csr_matrix((data, (key % n).astype(np.int32), indptr), shape=(n, n))
+
+
+def same_graph(a: Links, b: Links) -> bool:
+    """True when `a` and `b` list the same links among the same nodes (so their "hops" routes,
+    which depend on nothing else, are the same)."""
+    return (
+        a.n_nodes == b.n_nodes
+        and a.pairs.shape == b.pairs.shape
+        and a.pairs.dtype == b.pairs.dtype
+        and a.pairs.tobytes() == b.pairs.tobytes()
+    )
 
 
 @dataclass(frozen=True)

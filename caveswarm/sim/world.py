@@ -32,8 +32,8 @@ from caveswarm.physics.hop import (
     skylight_ascent,
     skylight_descent,
 )
-from caveswarm.radio.links import make_link_model
-from caveswarm.radio.network import Transport, routes_to_base
+from caveswarm.radio.links import LosCache, make_link_model
+from caveswarm.radio.network import Transport, routes_to_base, same_graph
 from caveswarm.radio.relays import plan_relays
 from caveswarm.sim.actions import ACT_NAMES, Act, Actions, kind_in
 from caveswarm.sim.events import MISSION, EventLog
@@ -139,6 +139,7 @@ class World:
         self._links = None
         self._routes = None
         self._links_dirty = True
+        self._los_cache = LosCache()  # line of sight of the pairs that did not move
         self.messages: dict[int, tuple[int, np.ndarray, np.ndarray]] = {}
         self._msg_received: dict[int, int] = {}
         self._n_delivered_rows = 0
@@ -199,9 +200,14 @@ class World:
         """Radio links among all nodes at the current positions (cached until they change)."""
         if self._links_dirty:
             alive = np.concatenate([[True, True], self.radio_ok & (self.status != FAILED)])
-            self._links = self.link_model(self.node_positions, self.cave, alive=alive)
-            self._links = self._cut_by_rockfalls(self._links)
-            self._routes = routes_to_base(self._links, base=0, alive=alive)
+            links = self.link_model(self.node_positions, self.cave, alive=alive,
+                                    los_cache=self._los_cache)
+            links = self._cut_by_rockfalls(links)
+            # Fewest-hop routes depend on the link graph alone (the bases never fail): a move
+            # that made or broke no link keeps them.
+            if self._routes is None or not same_graph(links, self._links):
+                self._routes = routes_to_base(links, base=0, alive=alive)
+            self._links = links
             self._links_dirty = False
         return self._links, self._routes
 
