@@ -198,9 +198,9 @@ class CaveswarmParallelEnv(ParallelEnv):
         self.cycles = 0
         self._mask, self._targets = self.observer.masks(self.world)
         self._obs = self.observer.observe(self.world)
-        infos = self._infos([i for _, i in self._alive_items()], np.zeros(self.world.n, bool),
-                            0.0, {})
-        obs = {a: self._agent_obs(i) for a, i in self._alive_items()}
+        alive = [self.agent_index[a] for a in self.agents]
+        infos = self._infos(alive, np.zeros(self.world.n, bool), 0.0, {})
+        obs = self._agents_obs(alive)
         if self.render_mode == "human":
             self.render()
         return obs, infos
@@ -213,12 +213,14 @@ class CaveswarmParallelEnv(ParallelEnv):
             return {}, {}, {}, {}, {}
         n = self.world.n
         alive = [self.agent_index[a] for a in self.agents]
+        live = set(self.agents)  # not `a in self.agents`: a list scan per agent
         if self.action_type == "discrete":
             choice = np.full(n, -1, np.int64)
             for a, act in actions.items():
-                i = self.agent_index.get(a)
-                if i is not None and act is not None and a in self.agents:
-                    choice[i] = int(np.asarray(act).reshape(-1)[0])
+                if act is not None and a in live:
+                    # Plain ints (what samplers mostly give) need no array round trip.
+                    choice[self.agent_index[a]] = act if type(act) is int else \
+                        int(np.asarray(act).reshape(-1)[0])  # fmt: skip
             bad = (choice >= sp.N_ACTIONS) | (choice < -1)
             choice[bad] = sp.HOLD
             orders, refused = self.observer.decode_discrete(self.world, choice, self._mask,
@@ -228,8 +230,8 @@ class CaveswarmParallelEnv(ParallelEnv):
             a_arr = np.zeros((n, 3))
             given = np.zeros(n, bool)
             for a, act in actions.items():
-                i = self.agent_index.get(a)
-                if i is not None and act is not None and a in self.agents:
+                if act is not None and a in live:
+                    i = self.agent_index[a]
                     a_arr[i] = np.asarray(act, np.float64).reshape(3)
                     given[i] = True
             orders, refused = self.observer.decode_box(self.world, a_arr, given)
@@ -256,8 +258,8 @@ class CaveswarmParallelEnv(ParallelEnv):
                                                 disconnected_count(world))  # fmt: skip
         per_agent = self.rewards_tracker.shares(team, len(alive))
         newly_failed = (world.status == FAILED) & ~failed_before
-        complete = world.done and world.outcome == "complete"
-        out_of_time = (world.done and not complete) or self.cycles >= self.max_cycles
+        complete = bool(world.done and world.outcome == "complete")
+        out_of_time = bool((world.done and not complete) or self.cycles >= self.max_cycles)
         self._obs = self.observer.observe(world)
         if not (world.done or out_of_time):  # the next decision's mask (none after the end)
             self._mask, self._targets = self.observer.masks(world)
@@ -265,26 +267,29 @@ class CaveswarmParallelEnv(ParallelEnv):
             self._mask = np.zeros_like(self._mask)
             self._mask[:, sp.HOLD] = 1
         dt = world.t - t0
-        obs, rew, term, trunc = {}, {}, {}, {}
         info = self._infos(alive, refused, dt, terms)
-        for i in alive:
-            a = self.possible_agents[i]
-            obs[a] = self._agent_obs(i)
-            rew[a] = float(per_agent)
-            term[a] = bool(newly_failed[i] or complete)
-            trunc[a] = bool(out_of_time and not term[a])
+        obs = self._agents_obs(alive)
+        names = [self.possible_agents[i] for i in alive]
+        reward = float(per_agent)
+        rew = dict.fromkeys(names, reward)
+        failed = newly_failed.tolist()
+        term = {a: failed[i] or complete for a, i in zip(names, alive, strict=True)}
+        trunc = {a: out_of_time and not term[a] for a in names}
         self.agents = [a for a in self.agents if not (term[a] or trunc[a])]
         if self.render_mode == "human":
             self.render()
         return obs, rew, term, trunc, info
 
-    def _alive_items(self):
-        return [(a, self.agent_index[a]) for a in self.agents]
-
-    def _agent_obs(self, i: int):
+    def _agents_obs(self, agents: list[int]) -> dict[str, Any]:
+        """The observations of `agents` (indices) by name: each agent its own copy (callers
+        may change them), the rows taken in one pass."""
+        rows = list(self._obs)
         if self.dict_obs:
-            return {"observation": self._obs[i].copy(), "action_mask": self._mask[i].copy()}
-        return self._obs[i].copy()
+            masks = list(self._mask)
+            return {self.possible_agents[i]: {"observation": rows[i].copy(),
+                                              "action_mask": masks[i].copy()}
+                    for i in agents}  # fmt: skip
+        return {self.possible_agents[i]: rows[i].copy() for i in agents}
 
     def _infos(self, agents: list[int], refused: np.ndarray, dt_s: float, terms: dict
                ) -> dict[str, dict]:
@@ -300,12 +305,14 @@ class CaveswarmParallelEnv(ParallelEnv):
         for k in REWARD_TERMS:
             team[f"reward_{k}"] = float(terms.get(k, 0.0))
         status = self.world.status.tolist()
-        out = {}
-        for i in agents:
-            info = {"refused": bool(refused[i]), "status": status[i], **team}
-            if self.action_type == "discrete":
-                info["action_mask"] = self._mask[i].copy()
-            out[self.possible_agents[i]] = info
+        refused = refused.tolist()
+        names = self.possible_agents
+        out = {names[i]: {"refused": bool(refused[i]), "status": status[i], **team}
+               for i in agents}  # fmt: skip
+        if self.action_type == "discrete":
+            masks = list(self._mask)  # rows, each copied below: callers may change theirs
+            for i in agents:
+                out[names[i]]["action_mask"] = masks[i].copy()
         return out
 
     def state(self) -> np.ndarray:

@@ -65,7 +65,7 @@ from dataclasses import dataclass
 import numpy as np
 from gymnasium import spaces
 
-from caveswarm.sim.actions import Act, Actions, along_passage
+from caveswarm.sim.actions import Act, Actions, along_passage, along_stations, passage_groups
 from caveswarm.sim.world import ACTIVE, FAILED, STOWED, World
 
 OBS_NAMES = (
@@ -86,12 +86,18 @@ N_ACTIONS = len(ACTION_NAMES)
 HOLD, FRONTIER, PANORAMA, DESCEND = 0, 7, 8, 9
 HOP_DELTA_M = np.array([3.0, 10.0, 25.0, -3.0, -10.0, -25.0])  # actions 1..6
 
+# The World order each discrete action gives (its hops: 1..7).
+_ORDER_KIND = np.array([Act.HOLD] + [Act.HOP] * 7 + [Act.PANORAMA, Act.DESCEND], np.int64)
+
 BUSY_SCALE_S = 600.0
 HOPS_SCALE = 32.0
 LINKS_SCALE = 8.0
 FRONTIER_SCALE_M = 100.0
 WINDOW_M = 20.0
 BIN_M = 1.0
+# Station offsets (m) of the edges of the coverage windows: behind, the robot, ahead (as a
+# column, to broadcast over robots; + 0.0 leaves every station's bin as it is).
+_WINDOW_EDGES_M = np.array([[-WINDOW_M], [0.0], [WINDOW_M]])
 # A bin counts as imaged once this fraction of its target wall is imaged at the resolution.
 FRONTIER_DONE_FRAC = 0.9
 
@@ -119,6 +125,7 @@ class CaveBins:
     face_bin: np.ndarray  # (F_target,) global bin of each target face
     target_faces: np.ndarray  # (F_target,) face indices
     target_area: np.ndarray  # (B,) m^2 of target wall per bin
+    face_area: np.ndarray  # (F_target,) m^2 of each target face (geometry: read once)
 
     @classmethod
     def build(cls, world: World) -> CaveBins:
@@ -130,8 +137,9 @@ class CaveBins:
         offset = np.concatenate([[0], np.cumsum(n_bins)[:-1]])
         b = np.clip(np.floor(station / BIN_M).astype(np.int64), 0, n_bins[passage] - 1)
         face_bin = offset[passage] + b
-        area = np.bincount(face_bin, world.coverage.area_m2[faces], minlength=int(n_bins.sum()))
-        return cls(offset, n_bins, length, face_bin, faces, area)
+        face_area = world.coverage.area_m2[faces]
+        area = np.bincount(face_bin, face_area, minlength=int(n_bins.sum()))
+        return cls(offset, n_bins, length, face_bin, faces, area, face_area)
 
 
 class Observer:
@@ -151,50 +159,114 @@ class Observer:
         self.exact_masks = exact_masks
         self.cum_target = np.concatenate([[0.0], np.cumsum(self.bins.target_area)])
         self._map_updates: int | None = None  # the world's map_updates last read
+        self._imaged_faces: np.ndarray | None = None  # faces imaged well enough, last read
         self._pos: np.ndarray | None = None  # robot positions last read
+        self._open_centres: dict[int, np.ndarray] = {}  # per passage, until the map changes
+        # observe's columns that only change with a refresh or a failure (_settled_columns)
+        self._settled: np.ndarray | None = None
+        self._settled_alive: bytes | None = None
+        # robot -> (key, (7, 3) hop targets): the last targets of each robot (see hop_targets)
+        self._hop_memo: dict[int, tuple[bytes, np.ndarray]] = {}
+        self._not_self = ~np.eye(world.n, dtype=bool)
         self.refresh(world)
 
     # -- per-step world summaries ----------------------------------------------------------
     def refresh(self, world: World) -> None:
-        """Re-read what changed: imaged wall per bin (after a map update), robot stations and
-        frontiers (after a map update or a move)."""
-        b = self.bins
-        map_changed = world.map_updates != self._map_updates
+        """Re-read what changed: imaged wall per bin (after a map update), the stations of the
+        robots that moved, and frontiers (all after a map update, else those that moved).
+        `observe`, `hop_targets` and `masks` read the world as of the last refresh."""
+        map_changed = world.map_updates != self._map_updates and self._read_map(world)
+        moved = self._moved(world.pos)
+        if moved.size:
+            self._locate(world, moved)
         if map_changed:
-            self._map_updates = world.map_updates
-            ok = world.coverage.best_res_mm2_per_px[b.target_faces] <= world.res_target
-            area = world.coverage.area_m2[b.target_faces]
-            self.imaged_bin = np.bincount(b.face_bin[ok], area[ok], minlength=b.target_area.size)
-            self.imaged_area_m2 = float(self.imaged_bin.sum())
-            self.cum_imaged = np.concatenate([[0.0], np.cumsum(self.imaged_bin)])
-            self.open_bin = (b.target_area > 0) & (
-                self.imaged_bin < FRONTIER_DONE_FRAC * b.target_area)
-        if map_changed or self._pos is None or not np.array_equal(world.pos, self._pos):
-            self._pos = world.pos.copy()
-            self.station, self.offset, self.passage = world.cave.locate(world.pos)
-            self._frontier = self._nearest_open()
+            self._frontier = self._nearest_open(self.station, self.passage)
+        elif moved.size:
+            frontier = self._frontier.copy()
+            frontier[moved] = self._nearest_open(self.station[moved], self.passage[moved])
+            self._frontier = frontier
+        if map_changed or moved.size:
+            self._settled = None
 
-    def _window(self, lo_m: np.ndarray, hi_m: np.ndarray) -> np.ndarray:
+    def _read_map(self, world: World) -> bool:
+        """Imaged wall per bin and the open bins after a map update. False if no face crossed
+        the resolution either way: then they stand as they are (most updates: a team images
+        much wall again, or not well enough). Every face is compared, not only the targets: a
+        contiguous compare costs less than gathering the targets' values."""
+        b = self.bins
+        self._map_updates = world.map_updates
+        imaged = world.coverage.best_res_mm2_per_px <= world.res_target
+        if self._imaged_faces is not None and np.array_equal(imaged, self._imaged_faces):
+            return False
+        self._imaged_faces = imaged
+        ok = imaged[b.target_faces]
+        self.imaged_bin = np.bincount(b.face_bin[ok], b.face_area[ok],
+                                      minlength=b.target_area.size)  # fmt: skip
+        self.imaged_area_m2 = float(self.imaged_bin.sum())
+        self.cum_imaged = np.concatenate([[0.0], np.cumsum(self.imaged_bin)])
+        self.open_bin = (b.target_area > 0) & (self.imaged_bin < FRONTIER_DONE_FRAC * b.target_area)
+        self._open_centres = {}
+        return True
+
+    def _moved(self, pos: np.ndarray) -> np.ndarray:
+        """Rows of `pos` whose bytes differ from the positions last read (all of them at
+        first): bytes, so that what is kept is what locating every robot afresh would give."""
+        if self._pos is None:
+            return np.arange(len(pos))
+        if pos.tobytes() == self._pos.tobytes():  # the cheap test first: often none moved
+            return np.zeros(0, np.int64)
+        bits = np.ascontiguousarray(pos).view(np.int64)
+        return np.flatnonzero((bits != self._pos.view(np.int64)).any(axis=1))
+
+    def _locate(self, world: World, rows: np.ndarray) -> None:
+        """Station, offset and passage of `rows` (cave.locate works row by row, so locating
+        only the robots that moved gives the same arrays). New arrays, not written in place:
+        callers may hold the old ones."""
+        station, offset, passage = world.cave.locate(world.pos[rows])
+        if self._pos is None:
+            self._pos = world.pos.copy()
+            self.station, self.offset, self.passage = station, offset, passage
+            return
+        self._pos[rows] = world.pos[rows]
+        self.station = self.station.copy()
+        self.offset = self.offset.copy()
+        self.passage = self.passage.copy()
+        self.station[rows], self.offset[rows], self.passage[rows] = station, offset, passage
+
+    def _windows(self) -> np.ndarray:
+        """(2, N): the imaged fraction of the target wall within `WINDOW_M` behind (row 0)
+        and ahead of (row 1) each robot, both windows in one pass over their three edges."""
         b = self.bins
         p = self.passage
-        lo = b.offset[p] + np.clip(np.floor(lo_m / BIN_M).astype(np.int64), 0, b.n_bins[p])
-        hi = b.offset[p] + np.clip(np.floor(hi_m / BIN_M).astype(np.int64), 0, b.n_bins[p])
-        tgt = self.cum_target[hi] - self.cum_target[lo]
-        img = self.cum_imaged[hi] - self.cum_imaged[lo]
+        edge_m = self.station + _WINDOW_EDGES_M  # (3, N): behind, here, ahead
+        # = np.clip(..., 0, n_bins) on integers, minus np.clip's dispatch cost.
+        i = b.offset[p] + np.minimum(np.maximum(np.floor(edge_m / BIN_M).astype(np.int64), 0),
+                                     b.n_bins[p])  # fmt: skip
+        cum_t, cum_i = self.cum_target[i], self.cum_imaged[i]
+        tgt = cum_t[1:] - cum_t[:-1]
+        img = cum_i[1:] - cum_i[:-1]
         return np.where(tgt > 0, img / np.maximum(tgt, 1e-12), 1.0)
 
-    def _nearest_open(self) -> np.ndarray:
-        """Station (m) of the nearest open bin on each robot's passage (NaN: none)."""
-        b = self.bins
-        out = np.full(self.station.shape, np.nan)
-        for k in np.unique(self.passage):  # passages, not robots or faces
-            sel = self.passage == k
+    def _centres(self, k: int) -> np.ndarray:
+        """Station (m) of the centre of every open bin of passage `k` (kept until the map
+        changes: at most one array per passage)."""
+        centre = self._open_centres.get(k)
+        if centre is None:
+            b = self.bins
             open_b = np.flatnonzero(self.open_bin[b.offset[k] : b.offset[k] + b.n_bins[k]])
-            if open_b.size == 0:
+            centre = self._open_centres[k] = (open_b + 0.5) * BIN_M
+        return centre
+
+    def _nearest_open(self, station: np.ndarray, passage: np.ndarray) -> np.ndarray:
+        """Station (m) of the nearest open bin on each passage at each station (NaN: none);
+        row by row, so any subset of the robots can be brought up to date alone."""
+        out = np.full(station.shape, np.nan)
+        for k, sel in passage_groups(passage):  # passages, not robots or faces
+            centre = self._centres(k)
+            if centre.size == 0:
                 continue
-            centre = (open_b + 0.5) * BIN_M
-            s = self.station[sel]
-            j = np.clip(np.searchsorted(centre, s), 0, centre.size - 1)
+            s = station[sel]
+            j = np.minimum(np.searchsorted(centre, s), centre.size - 1)  # = clip to 0..size-1
             jm = np.maximum(j - 1, 0)
             c1, c0 = centre[j], centre[jm]
             out[sel] = np.where(np.abs(c1 - s) < np.abs(c0 - s), c1, c0)
@@ -203,13 +275,8 @@ class Observer:
     # -- observations ----------------------------------------------------------------------
     def observe(self, world: World) -> np.ndarray:
         """(N, OBS_DIM) float32, row i for robot i (see the module table)."""
-        n = world.n
-        spec = world.cave.spec
-        b = self.bins
-        o = np.zeros((n, OBS_DIM), np.float64)
         alive = world.status != FAILED
-        o[:, 0] = self.station / np.maximum(b.length_m[self.passage], 1e-9)
-        o[:, 1] = self.offset / (0.5 * spec.width_m)
+        o = self._settled_columns(world, alive).copy()
         depth = max(float(world.cave.base0[2] - world.cave.base1[2]), 1e-9)
         o[:, 2] = (world.pos[:, 2] - world.cave.base1[2]) / depth
         o[:, 3] = world.status == STOWED
@@ -220,63 +287,104 @@ class Observer:
         hops = routes.hops[2:]
         o[:, 7] = hops >= 0
         o[:, 8] = np.where(hops >= 0, hops / HOPS_SCALE, 1.0)
-        count = np.zeros(world.n_total)
-        best = np.zeros(world.n_total)
         if links.n_links:
             pairs = links.pairs.ravel()
             count = np.bincount(pairs, minlength=world.n_total).astype(np.float64)
+            best = np.zeros(world.n_total)
             np.maximum.at(best, pairs, np.repeat(links.quality, 2))
-        o[:, 9] = count[2:] / LINKS_SCALE
-        o[:, 10] = best[2:]
+            o[:, 9] = count[2:] / LINKS_SCALE
+            o[:, 10] = best[2:]
         o[:, 11] = world.transport.buffered()[2:] / max(
             float(world.scenario.radio.buffer_bytes), 1.0
         )
-        o[:, 12] = self._window(self.station, self.station + WINDOW_M)
-        o[:, 13] = self._window(self.station - WINDOW_M, self.station)
+        o[:, 18] = world.delivered_fraction
+        o[:, 19] = world.t / world.scenario.mission.time_limit_s
+        o[~alive] = 0.0
+        # = np.nan_to_num(o, nan=0.0, posinf=0.0, neginf=0.0), minus its dispatch cost.
+        np.copyto(o, 0.0, where=~np.isfinite(o))
+        np.clip(o, OBS_LOW, OBS_HIGH, out=o)
+        return o.astype(np.float32)
+
+    def _settled_columns(self, world: World, alive: np.ndarray) -> np.ndarray:
+        """(N, OBS_DIM) with the columns that change only with a refresh (stations, coverage,
+        frontiers, teammates) or a failure filled in, the rest zero; rebuilt only then."""
+        alive_key = alive.tobytes()
+        if self._settled is not None and alive_key == self._settled_alive:
+            return self._settled
+        spec = world.cave.spec
+        b = self.bins
+        o = np.zeros((world.n, OBS_DIM), np.float64)
+        o[:, 0] = self.station / np.maximum(b.length_m[self.passage], 1e-9)
+        o[:, 1] = self.offset / (0.5 * spec.width_m)
+        o[:, 13], o[:, 12] = self._windows()
         has = np.isfinite(self._frontier)
-        o[:, 14] = np.where(has, (np.nan_to_num(self._frontier) - self.station), 0.0)
+        o[:, 14] = np.where(has, self._frontier - self.station, 0.0)
         o[:, 14] /= FRONTIER_SCALE_M
         o[:, 15] = has
         ahead, behind = self._mates(world, alive)
         rng_m = world.scenario.radio.range_m
         o[:, 16] = ahead / rng_m
         o[:, 17] = behind / rng_m
-        o[:, 18] = world.delivered_fraction
-        o[:, 19] = world.t / world.scenario.mission.time_limit_s
-        o[~alive] = 0.0
-        np.clip(np.nan_to_num(o, nan=0.0, posinf=0.0, neginf=0.0), OBS_LOW, OBS_HIGH, out=o)
-        return o.astype(np.float32)
+        self._settled, self._settled_alive = o, alive_key
+        return o
 
     def _mates(self, world: World, alive: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Distance (m) to the nearest alive teammate ahead and behind on the same passage
         (bases count as behind); 2 radio ranges when there is none."""
         far = 2.0 * world.scenario.radio.range_m
-        s, p = self.station, self.passage
-        d = np.linalg.norm(world.pos[:, None, :] - world.pos[None, :, :], axis=2)
-        same = (p[:, None] == p[None, :]) & alive[None, :] & ~np.eye(world.n, dtype=bool)
-        ds = s[None, :] - s[:, None]
-        ahead = np.where(same & (ds > 1e-6), d, np.inf).min(axis=1, initial=np.inf)
-        behind = np.where(same & (ds <= 1e-6), d, np.inf).min(axis=1, initial=np.inf)
-        base = np.linalg.norm(world.pos - world.cave.base1, axis=1)
-        behind = np.minimum(behind, base)
-        return np.minimum(ahead, far), np.minimum(behind, far)
+        s, p, pos = self.station, self.passage, self._pos
+        # Squared distances summed as np.linalg.norm sums them ((x + y) + z, the order
+        # np.add.reduce takes over the last axis), several times faster than a reduction over
+        # an axis of 3; the root after the minimum (the same numbers: the root is monotonic).
+        x, y, z = pos.T
+        dx, dy, dz = x[:, None] - x, y[:, None] - y, z[:, None] - z
+        d2 = np.where((p[:, None] == p) & alive & self._not_self, dx * dx + dy * dy + dz * dz,
+                      np.inf)  # fmt: skip
+        ds = s - s[:, None]  # [i, j]: station of j - station of i
+        ahead_d = np.sqrt(np.minimum.reduce(np.where(ds > 1e-6, d2, np.inf), axis=1,
+                                            initial=np.inf))  # fmt: skip
+        behind_d = np.sqrt(np.minimum.reduce(np.where(ds <= 1e-6, d2, np.inf), axis=1,
+                                             initial=np.inf))  # fmt: skip
+        base = pos - world.cave.base1
+        behind_d = np.minimum(behind_d, np.sqrt(np.add.reduce(base * base, axis=1)))
+        return np.minimum(ahead_d, far), np.minimum(behind_d, far)
 
     # -- actions ---------------------------------------------------------------------------
     def hop_targets(self, world: World, robots: np.ndarray) -> np.ndarray:
-        """(N, 7, 3) targets of the hop actions 1..7 of `robots` (NaN elsewhere), centreline."""
+        """(N, 7, 3) targets of the hop actions 1..7 of `robots` (NaN elsewhere), centreline.
+
+        A robot's targets follow from its station, passage and frontier only, so they are
+        kept per robot under those (exact bytes) and reused while they stay: a robot that held
+        or took a panorama asks again from where it stood."""
         out = np.full((world.n, 7, 3), np.nan)
-        if robots.size == 0:
-            return out
+        keys = {i: self._hop_key(i) for i in robots.tolist()}
+        miss = [i for i, key in keys.items() if self._hop_memo.get(i, (None,))[0] != key]
+        if miss:
+            new = self._plan_targets(world, np.array(miss, np.int64))
+            for i, t in zip(miss, new, strict=True):
+                self._hop_memo[i] = (keys[i], t)
+        for i in keys:
+            out[i] = self._hop_memo[i][1]
+        return out
+
+    def _hop_key(self, i: int) -> bytes:
+        return (self.station[i : i + 1].tobytes() + self.passage[i : i + 1].tobytes()
+                + self._frontier[i : i + 1].tobytes())  # fmt: skip
+
+    def _plan_targets(self, world: World, robots: np.ndarray) -> np.ndarray:
+        """(R, 7, 3) hop targets of `robots`, from their stations (no locate again)."""
+        station = self.station[robots]
         delta = np.empty((robots.size, 7))
         delta[:, :6] = HOP_DELTA_M
         fr = self._frontier[robots]
-        has = np.isfinite(fr) & (np.abs(fr - self.station[robots]) > 0.5)
-        delta[:, 6] = np.clip(np.where(has, fr - self.station[robots], 0.0), -self.max_hop_m,
+        has = np.isfinite(fr) & (np.abs(fr - station) > 0.5)
+        delta[:, 6] = np.clip(np.where(has, fr - station, 0.0), -self.max_hop_m,
                               self.max_hop_m)
-        out[robots] = along_passage(world.cave, np.repeat(world.pos[robots], 7, axis=0),
-                                    delta.ravel(), 0.0, world.robot.radius_m).reshape(-1, 7, 3)
-        out[robots[~has], 6] = np.nan
-        return out
+        targets = along_stations(world.cave, np.repeat(station, 7),
+                                 np.repeat(self.passage[robots], 7), delta.ravel(), 0.0,
+                                 world.robot.radius_m).reshape(-1, 7, 3)
+        targets[~has, 6] = np.nan
+        return targets
 
     def masks(self, world: World) -> tuple[np.ndarray, np.ndarray]:
         """(N, N_ACTIONS) int8 feasibility mask and the (N, 7, 3) hop targets behind it."""
@@ -295,7 +403,8 @@ class Observer:
                 mask[act, 1:8] = np.isfinite(targets[act]).all(axis=2)
             mask[act, PANORAMA] = 1
         st = np.flatnonzero(stowed)
-        mask[st, DESCEND] = world.descent_feasible(st)
+        if st.size:  # (none once the team is down)
+            mask[st, DESCEND] = world.descent_feasible(st)
         return mask, targets
 
     def decode_discrete(
@@ -311,20 +420,19 @@ class Observer:
         feasible = mask[np.arange(n), c].astype(bool)
         refused = given & free & ~feasible
         c = np.where(feasible, c, HOLD)
-        go = free & given
-        hold = np.flatnonzero(go & (c == HOLD))
-        actions.set(hold, Act.HOLD, duration_s=self.hold_s)
-        hop = np.flatnonzero(go & (c >= 1) & (c <= 7))
+        go = np.flatnonzero(free & given)
+        hop = go[(c[go] >= 1) & (c[go] <= 7)]
         if hop.size and not self.exact_masks:
             ok = world.hops_feasible(hop, targets[hop, c[hop] - 1])
             refused[hop[~ok]] = True
             c[hop[~ok]] = HOLD
-            actions.set(hop[~ok], Act.HOLD, duration_s=self.hold_s)
             hop = hop[ok]
-        if hop.size:
-            actions.set(hop, Act.HOP, targets[hop, c[hop] - 1])
-        actions.set(np.flatnonzero(go & (c == PANORAMA)), Act.PANORAMA)
-        actions.set(np.flatnonzero(go & (c == DESCEND)), Act.DESCEND)
+        # The orders by table, as `Actions.set` per kind would give them (fewer array calls):
+        # holds last `hold_s`, the other kinds have no duration, hops go to their target.
+        cg = c[go]
+        actions.kind[go] = _ORDER_KIND[cg]
+        actions.duration_s[go] = np.where(cg == HOLD, self.hold_s, 0.0)
+        actions.target[hop] = targets[hop, c[hop] - 1]
         return actions, refused
 
     def decode_box(

@@ -87,13 +87,31 @@ def along_passage(cave, positions: np.ndarray, delta_m: np.ndarray | float,
     """
     pos = np.asarray(positions, np.float64).reshape(-1, 3)
     station, _, passage = cave.locate(pos)
+    return along_stations(cave, station, passage, delta_m, offset_m, radius_m)
+
+
+def along_stations(cave, station: np.ndarray, passage: np.ndarray,
+                   delta_m: np.ndarray | float, offset_m: np.ndarray | float = 0.0,
+                   radius_m: float = 0.15) -> np.ndarray:
+    """`along_passage` from already located points: `station` (m) on `passage` (as
+    `cave.locate` gives them). Row by row the same, so callers that know where their robots
+    stand need not locate them again."""
+    station = np.asarray(station, np.float64).reshape(-1)
     delta = np.broadcast_to(np.asarray(delta_m, np.float64), station.shape)
     offset = np.broadcast_to(np.asarray(offset_m, np.float64), station.shape)
-    out = np.full(pos.shape, np.nan)
-    for k in np.unique(passage):
-        sel = passage == k
-        p = cave.passages[int(k)]
+    out = np.full((station.size, 3), np.nan)
+    for k, sel in passage_groups(passage):
+        p = cave.passages[k]
         s = np.clip(station[sel] + delta[sel], p.station_m[0], p.station_m[-1])
-        out[sel] = cave.floor_point(s, int(k), offset[sel])
+        out[sel] = cave.floor_point(s, k, offset[sel])
     out[:, 2] += radius_m
     return out
+
+
+def passage_groups(passage: np.ndarray) -> list[tuple[int, np.ndarray | slice]]:
+    """(passage, rows) for each passage in `passage` (N,): the rows as a mask, or as a slice
+    of all of them when there is one passage (the usual case: no np.unique, no gathers)."""
+    if passage.size and (passage == passage[0]).all():
+        return [(int(passage[0]), slice(None))]
+    return [(k, passage == k) for k in np.unique(passage).tolist()]
+
