@@ -153,6 +153,25 @@ def _measure(
     return _distances(a, b), np.asarray(cave.occluded(a, b), dtype=bool)
 
 
+def _measured_pairs(
+    positions_m: np.ndarray, max_range_m: float, alive: np.ndarray | None,
+    cave: Occluder | None, los_cache: LosCache | None,
+) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray, np.ndarray] | None]:
+    """Checked positions, and the pairs of alive nodes within range with their distances and
+    blocked line of sight (None: no pair), through `los_cache` if given."""
+    pos = _check_positions(positions_m)
+    keys = _pair_keys(pos, max_range_m, alive)
+    if keys.size == 0:
+        return pos, None
+    pairs = _split(keys, pos.shape[0])
+    i, j = pairs[:, 0], pairs[:, 1]
+    if los_cache is None:
+        dist, blocked = _measure(pos, i, j, cave)
+    else:
+        dist, blocked = los_cache.measure(pos, keys, i, j, cave)
+    return pos, (pairs, dist, blocked)
+
+
 class LosCache:
     """The distances and line-of-sight answers of the latest link-model call, so that the next
     call asks the cave only about the pairs with an end point that moved.
@@ -250,17 +269,11 @@ def disk_los(
         raise ConfigError("radio.range_m", range_m, "must be a positive finite number of metres")
     if not (isinstance(rate_bps, int | float) and math.isfinite(rate_bps) and rate_bps > 0):
         raise ConfigError("radio.rate_bps", rate_bps, "must be a positive finite bit rate")
-    pos = _check_positions(positions_m)
+    pos, found = _measured_pairs(positions_m, range_m, alive, cave, los_cache)
     n = pos.shape[0]
-    keys = _pair_keys(pos, range_m, alive)
-    if keys.size == 0:
+    if found is None:
         return _empty_links(n)
-    pairs = _split(keys, n)
-    i, j = pairs[:, 0], pairs[:, 1]
-    if los_cache is None:
-        dist, blocked = _measure(pos, i, j, cave)
-    else:
-        dist, blocked = los_cache.measure(pos, keys, i, j, cave)
+    pairs, dist, blocked = found
     if blocked.any():
         keep = ~blocked
         pairs, dist = pairs[keep], dist[keep]
@@ -393,17 +406,12 @@ def log_distance(
     ``los_cache`` as for `disk_los`.
     """
     p = params if params is not None else LogDistanceParams()
-    pos = _check_positions(positions_m)
+    pos, found = _measured_pairs(positions_m, p.max_range_m, alive, cave, los_cache)
     n = pos.shape[0]
-    keys = _pair_keys(pos, p.max_range_m, alive)
-    if keys.size == 0:
+    if found is None:
         return _empty_links(n)
-    pairs = _split(keys, n)
+    pairs, dist, blocked = found
     i, j = pairs[:, 0], pairs[:, 1]
-    if los_cache is None:
-        dist, blocked = _measure(pos, i, j, cave)
-    else:
-        dist, blocked = los_cache.measure(pos, keys, i, j, cave)
     los = ~blocked
     if p.nlos == "exponent":
         exponent = np.where(los, p.n_los, p.n_nlos)
