@@ -268,6 +268,27 @@ class HopPlan:
         """Reason of each row as a name, for tables and logs."""
         return [Infeasible(int(r)).name for r in self.reason]
 
+    def packed(self) -> np.ndarray:
+        """(K, 20) float64: the fields side by side, a row per hop (booleans and reasons are
+        exact in float64); `HopPlan.unpacked` turns rows back into a plan."""
+        return np.column_stack([getattr(self, name) for name, _, _ in _PACKED])
+
+    @staticmethod
+    def unpacked(rows: np.ndarray) -> HopPlan:
+        """The plan of packed rows (K, 20): float fields are views of ``rows``."""
+        return HopPlan(*(rows[:, col] if dtype is None else rows[:, col].astype(dtype)
+                         for _, col, dtype in _PACKED))
+
+
+# `HopPlan.packed` columns: (field, column or columns, dtype to restore; None: float64).
+_PACKED = (
+    ("start", slice(0, 3), None), ("target", slice(3, 6), None), ("v0_vec", slice(6, 9), None),
+    *((name, 9 + k, None) for k, name in enumerate((
+        "v0_mps", "angle_rad", "t_flight_s", "apex_m", "landing_speed_mps", "dv_launch_mps",
+        "dv_brake_mps", "dv_total_mps", "propellant_kg"))),
+    ("hard_landing", 18, bool), ("reason", 19, np.int8),
+)  # fmt: skip
+
 
 def _as_points(a: ArrayLike, name: str) -> np.ndarray:
     p = np.asarray(a, dtype=float)

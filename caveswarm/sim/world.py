@@ -58,7 +58,6 @@ _IDLE, _HOLD, _PANORAMA, _DESCEND, _ASCEND = (int(a) for a in (Act.IDLE, Act.HOL
                                                                 Act.DESCEND, Act.ASCEND))
 _NONE, _HOP, _TRAVEL = int(Act.NONE), int(Act.HOP), int(Act.TRAVEL)
 _STREAMS = ("hops", "faults", "radio", "policy")
-_PLAN_FIELDS = tuple(f.name for f in fields(HopPlan))
 _PLAN_MEMO = 4096  # hop plans remembered (about 1 kB each)
 _PLAN_MEMO_BATCH = 256  # larger batches (a team's travels) are planned without the memo
 
@@ -409,14 +408,13 @@ class World:
         by (start, target, propellant). The planner is deterministic and plans each row on its
         own, so a hop asked about twice (an env's action mask, then the order itself) is
         planned once with bit-identical results. Only small batches (what a step of a few
-        free robots asks) go through the memo; it holds copies of rows, at most _PLAN_MEMO,
-        and is dropped when full."""
+        free robots asks) go through the memo; it holds packed rows (`HopPlan.packed`), at most
+        _PLAN_MEMO, and is dropped when full."""
         fuel_kg = np.asarray(fuel_kg, np.float64)
         if len(starts) == 0 or len(starts) > _PLAN_MEMO_BATCH:
             return plan_hops(self.cave, starts, ends, fuel_kg=fuel_kg, robot=self.robot,
                              g=self.g, config=self.hop_config)
-        keys = [a.tobytes() + b.tobytes() + f.tobytes()
-                for a, b, f in zip(starts, ends, fuel_kg, strict=True)]
+        keys = [row.tobytes() for row in np.column_stack([starts, ends, fuel_kg])]
         rows = [self.plan_memo.get(k) for k in keys]
         miss: dict[bytes, int] = {}  # a hop asked twice in one batch is planned once
         for j, (k, row) in enumerate(zip(keys, rows, strict=True)):
@@ -428,13 +426,12 @@ class World:
                             g=self.g, config=self.hop_config)
             if len(self.plan_memo) + len(miss) > _PLAN_MEMO:
                 self.plan_memo.clear()
-            # Copies: a view would keep the whole batch's arrays alive as long as the memo.
-            cols = [getattr(new, f) for f in _PLAN_FIELDS]
-            for r, k in enumerate(miss):
-                self.plan_memo[k] = tuple(c[r].copy() for c in cols)
+            # Rows of one small array per batch (at most _PLAN_MEMO_BATCH rows of 160 B).
+            for k, row in zip(miss, new.packed(), strict=True):
+                self.plan_memo[k] = row
             rows = [self.plan_memo[k] if row is None else row
                     for k, row in zip(keys, rows, strict=True)]
-        return HopPlan(*(np.array(col) for col in zip(*rows, strict=True)))
+        return HopPlan.unpacked(np.stack(rows))
 
     def hops_feasible(self, robots: np.ndarray, targets: np.ndarray) -> np.ndarray:
         """Would a hop of each of `robots` to its row of `targets` be accepted now? The checks

@@ -1,3 +1,5 @@
+from dataclasses import fields
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -7,6 +9,7 @@ from caveswarm.errors import ConfigError
 from caveswarm.physics import SphereX
 from caveswarm.physics.hop import (
     HopConfig,
+    HopPlan,
     Infeasible,
     arc_points,
     ballistic_min_dv,
@@ -170,6 +173,12 @@ def test_each_infeasibility_reason(box_cave):
     slow = HopConfig(max_launch_speed_mps=v_free * 0.9)
     assert plan_hops(cave, a, b, config=slow).reason[0] == Infeasible.SPEED_LIMIT
     assert p.reason_names()[2] == "NOT_ENOUGH_PROPELLANT"
+    # Packed rows (the World's plan memo) give back every field, NaN rows, flags and reasons
+    # included, bit for bit and with its dtype.
+    back = HopPlan.unpacked(p.packed())
+    for f in fields(HopPlan):
+        a, b = getattr(p, f.name), getattr(back, f.name)
+        assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes(), f.name
 
 
 def test_wall_of_rock_blocks(box_cave):
