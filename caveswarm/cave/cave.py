@@ -127,6 +127,10 @@ class Cave:
                 "centroids": cKDTree(centroid[idx_small]), "small": idx_small,
                 "r_small": float(radius[idx_small].max(initial=0.0)),
                 "big": np.flatnonzero(~small), "c_big": centroid[~small], "r_big": radius[~small],
+                # The big faces by centroid x, for the window that `_near_big_faces` cuts.
+                "big_by_x": np.argsort(centroid[~small, 0], kind="stable"),
+                "big_x": np.sort(centroid[~small, 0]),
+                "r_big_max": float(radius[~small].max(initial=0.0)),
                 "normal": normal, "offset": np.einsum("ij,ij->i", normal, tri[:, 0])}
 
     @cached_property
@@ -188,10 +192,25 @@ class Cave:
 
     def _seen_from_inside(self, face: np.ndarray) -> np.ndarray:
         """`contains` from the faces its _UP rays hit (-1: none, so outside)."""
+        up = self._faces_up
+        if up is not None:  # the usual case: one gather
+            return up[face]
         hit = face >= 0
         out = np.zeros(len(face), dtype=bool)
         out[hit] = self.face_normals[face[hit]] @ _UP > 0.0
         return out
+
+    @cached_property
+    def _faces_up(self) -> np.ndarray | None:
+        """(F + 1,) bool: the face's outward normal has a positive component along _UP (the
+        last entry, False, is where index -1, no face, lands). Exact only if every normal is
+        at least 1e-9 off the plane normal to _UP or exactly on it (degenerate faces): then
+        the sign is the same however the dot product is rounded, so the same as when computed
+        per query. Else None, and `_seen_from_inside` computes it per query."""
+        dot = self.face_normals @ _UP
+        if ((np.abs(dot) < 1e-9) & (dot != 0.0)).any():  # pragma: no cover - never seen
+            return None
+        return np.append(dot > 0.0, False)
 
     @cached_property
     def _sample_frames(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -286,24 +305,50 @@ class Cave:
         cand = s["small"][np.fromiter(itertools.chain.from_iterable(lists), np.int64,
                                       owner.size)]
         if s["big"].size:
-            diff = p[:, None, :] - s["c_big"][None]
-            # = np.linalg.norm(diff, axis=2) - r_big, minus the dispatch cost.
-            gap = np.sqrt(np.add.reduce(diff * diff, axis=2)) - s["r_big"]
-            bi, bj = np.nonzero(gap <= bound[:, None] + 1e-9)
-            owner = np.concatenate([owner, bi])
-            cand = np.concatenate([cand, s["big"][bj]])
+            bi, bj = self._near_big_faces(p, bound)
+            if bi.size:
+                owner = np.concatenate([owner, bi])
+                cand = np.concatenate([cand, s["big"][bj]])
         if owner.size:
             # No face is nearer than its plane: a face whose plane lies beyond `reach` cannot
             # change the answer. The slack (1e-9 m, relative far from the origin) covers the
             # rounding of both distances, so dropping it leaves the result bitwise the same.
             plane = np.abs(np.einsum("ij,ij->i", s["normal"][cand], p[owner]) - s["offset"][cand])
-            slack = 1e-9 * (1.0 + np.abs(p).max(axis=1))
+            a = np.abs(p)  # (its max over rows is exact whichever way it is taken)
+            slack = 1e-9 * (1.0 + np.maximum(np.maximum(a[:, 0], a[:, 1]), a[:, 2]))
             keep = plane <= (reach + slack)[owner]
             owner, cand = owner[keep], cand[keep]
         if owner.size:  # (else no face lies within reach: the cap is the answer)
             tri = self.mesh.triangles[cand]
             np.minimum.at(best, owner, _point_triangle_dist2(p[owner], tri))
         return np.sqrt(best)
+
+    def _near_big_faces(self, p: np.ndarray, bound: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(point, big face) pairs (as indices into p and s["big"], point-major, faces in
+        order) whose bounding sphere comes within bound + 1e-9 of the point.
+
+        The sphere test runs only over the big faces whose centroid x lies within reach of the
+        points' x: a sphere of radius r centred dx away in x is at least |dx| - r away, so no
+        other face can pass it (the 1e-6 m margin dwarfs the rounding of the test). The pairs
+        are those of the test over every big face, in the same order. NaN points or bounds
+        pass no test (fmin/fmax skip them, so they leave the window of the others alone).
+        """
+        s = self._surface
+        if not len(p):
+            return np.zeros(0, np.int64), np.zeros(0, np.int64)
+        reach = np.fmax(np.fmax.reduce(bound), 0.0) + s["r_big_max"] + 1e-6
+        x = p[:, 0]
+        lo, hi = np.searchsorted(s["big_x"], (np.fmin.reduce(x) - reach, np.fmax.reduce(x) + reach))
+        if lo >= hi:  # (NaN limits give an empty window too)
+            return np.zeros(0, np.int64), np.zeros(0, np.int64)
+        j = np.sort(s["big_by_x"][lo:hi])
+        c = s["c_big"][j].T
+        dx, dy, dz = p[:, 0:1] - c[0], p[:, 1:2] - c[1], p[:, 2:3] - c[2]
+        # = np.linalg.norm(p[:, None] - c_big, axis=2) - r_big: the same sum ((x + y) + z,
+        # the order np.add.reduce takes over an axis of 3), faster over separate coordinates.
+        gap = np.sqrt(dx * dx + dy * dy + dz * dz) - s["r_big"][j]
+        bi, k = np.nonzero(gap <= bound[:, None] + 1e-9)
+        return bi, j[k]
 
     def _incident_distance(self, p: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Exact distance from each point to the faces around its nearest vertex: an upper

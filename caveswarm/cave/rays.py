@@ -129,8 +129,10 @@ class RayCaster:
         a = np.asarray(a, np.float64).reshape(-1, 3)
         b = np.asarray(b, np.float64).reshape(-1, 3)
         d = b - a
-        # = np.linalg.norm(d, axis=1), which computes exactly this, minus its dispatch cost.
-        length = np.sqrt(np.add.reduce(d * d, axis=1))
+        # = np.linalg.norm(d, axis=1), the same sum ((x + y) + z, the order np.add.reduce
+        # takes over an axis of 3), several times faster over columns than over that axis.
+        x, y, z = d.T
+        length = np.sqrt(x * x + y * y + z * z)
         live = length > 2.0 * EPS_M
         out = np.zeros(a.shape[0], dtype=bool)
         if live.all():  # the usual case: no gathers (and an empty input ends here too)
@@ -144,11 +146,14 @@ class RayCaster:
     def _occluded_live(self, a: np.ndarray, d: np.ndarray, length: np.ndarray) -> np.ndarray:
         """`occluded` for segments longer than 2 EPS_M, given a, b - a and its length."""
         u = d / length[:, None]
-        o = a + EPS_M * u
         far = length - 2.0 * EPS_M
         if self.backend != "embree":
-            return np.isfinite(self._first_hit_trimesh(o, u, far)[0])
-        o32 = (o - self._shift).astype(np.float32)
+            return np.isfinite(self._first_hit_trimesh(a + EPS_M * u, u, far)[0])
+        # (a + EPS_M u) - shift, in one buffer (addition commutes exactly).
+        o = EPS_M * u
+        o += a
+        o -= self._shift
+        o32 = o.astype(np.float32)
         u32 = u.astype(np.float32)
         far32 = far.astype(np.float32)
         if len(o) <= _CHUNK:

@@ -310,9 +310,11 @@ class CaveswarmParallelEnv(ParallelEnv):
         out = {names[i]: {"refused": bool(refused[i]), "status": status[i], **team}
                for i in agents}  # fmt: skip
         if self.action_type == "discrete":
-            masks = list(self._mask)  # rows, each copied below: callers may change theirs
+            # Rows of one fresh copy: each agent's its own (callers may change theirs), at
+            # one copy instead of one per agent.
+            masks = list(self._mask.copy())
             for i in agents:
-                out[names[i]]["action_mask"] = masks[i].copy()
+                out[names[i]]["action_mask"] = masks[i]
         return out
 
     def state(self) -> np.ndarray:

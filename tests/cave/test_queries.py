@@ -102,3 +102,34 @@ def test_save_and_load_round_trip(tmp_path, rich_cave, suffix):
     q = _random_points(rich_cave, 200, rng)
     assert (back.contains(q) == rich_cave.contains(q)).mean() > 0.99
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
+
+
+def test_big_face_window_gives_the_pairs_of_the_full_sphere_test(rich_cave):
+    """`_near_big_faces` tests only a window of the big faces: the same pairs, in the same
+    order, as the bounding-sphere test over all of them (NaN points and bounds included)."""
+    s = rich_cave._surface
+    rng = np.random.default_rng(7)
+    big = rich_cave.mesh.triangles_center[s["big"]]
+    for n in (1, 3, 7, 40):
+        p = np.concatenate([_random_points(rich_cave, n, rng), big[rng.choice(len(big), n)]
+                            + rng.normal(0, 1.0, (n, 3))])
+        bound = rng.uniform(-0.5, 3.0, len(p))
+        if n == 7:
+            p[2, 1] = np.nan
+            bound[3] = np.nan
+        diff = p[:, None, :] - s["c_big"][None]
+        gap = np.linalg.norm(diff, axis=2) - s["r_big"]
+        ref = np.nonzero(gap <= bound[:, None] + 1e-9)
+        got = rich_cave._near_big_faces(p, bound)
+        for g, r in zip(got, ref, strict=True):
+            np.testing.assert_array_equal(g, r)
+
+
+def test_faces_up_table_matches_the_per_face_sign(rich_cave):
+    up = rich_cave._faces_up
+    assert up is not None and up.shape == (len(rich_cave.mesh.faces) + 1,) and not up[-1]
+    from caveswarm.cave.cave import _UP
+    np.testing.assert_array_equal(up[:-1], rich_cave.face_normals @ _UP > 0.0)
+    face = np.array([-1, 0, len(up) - 2, -1])
+    np.testing.assert_array_equal(rich_cave._seen_from_inside(face),
+                                  [False, up[0], up[-2], False])
