@@ -281,15 +281,14 @@ class CaveswarmParallelEnv(ParallelEnv):
         return obs, rew, term, trunc, info
 
     def _agents_obs(self, agents: list[int]) -> dict[str, Any]:
-        """The observations of `agents` (indices) by name: each agent its own copy (callers
-        may change them), the rows taken in one pass."""
-        rows = list(self._obs)
+        """The observations of `agents` (indices) by name: each agent its own row of one
+        fresh copy (callers may change theirs; the env's arrays stay as they are)."""
+        rows = list(self._obs.copy())
         if self.dict_obs:
-            masks = list(self._mask)
-            return {self.possible_agents[i]: {"observation": rows[i].copy(),
-                                              "action_mask": masks[i].copy()}
+            masks = list(self._mask.copy())
+            return {self.possible_agents[i]: {"observation": rows[i], "action_mask": masks[i]}
                     for i in agents}  # fmt: skip
-        return {self.possible_agents[i]: rows[i].copy() for i in agents}
+        return {self.possible_agents[i]: rows[i] for i in agents}
 
     def _infos(self, agents: list[int], refused: np.ndarray, dt_s: float, terms: dict
                ) -> dict[str, dict]:
