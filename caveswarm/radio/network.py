@@ -712,13 +712,14 @@ class Transport:
             free += np.bincount(self._holder[rows], weights=send, minlength=n).astype(np.int64)
         delivered = final & moved
         if delivered.any():
-            self._record(rows[delivered], send[delivered], ctx.t_end)
-            self._bytes[rows[delivered]] -= send[delivered]
+            rd, sd = rows[delivered], send[delivered]
+            self._record(rd, sd, ctx.t_end)
+            self._bytes[rd] -= sd
         recv = ~final & moved
         whole = recv & (send == b)
-        self._holder[rows[whole]] = nxt[whole]
         arrived = rows[whole]
-        part = recv & (send < b)
+        self._holder[arrived] = nxt[whole]
+        part = recv ^ whole  # the rest of what was received: send < b (send never exceeds b)
         if part.any():
             pr = rows[part]
             self._bytes[pr] -= send[part]

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields, replace
+from itertools import accumulate
 
 import numpy as np
 
@@ -51,12 +52,24 @@ _ACTIVITY_OF = np.ones(max(a.value for a in Act) + 1, np.int64)
 for _act, _activity in ((Act.HOLD, 2), (Act.HOP, 3), (Act.TRAVEL, 3), (Act.PANORAMA, 4),
                         (Act.DESCEND, 5), (Act.ASCEND, 6)):
     _ACTIVITY_OF[_act] = _activity
+# Activity by (status, busy, action kind + 1), so the time accounting is one lookup: failed
+# robots are "failed", busy ones do their action's activity, free ones wait on the surface
+# (stowed) or idle below.
+_ACTIVITY_BY_STATE = np.empty((3, 2, len(_ACTIVITY_OF) + 1), np.int64)
+_ACTIVITY_BY_STATE[:, 0] = 1
+_ACTIVITY_BY_STATE[STOWED, 0] = 0
+_ACTIVITY_BY_STATE[:, 1, 0] = _ACTIVITY_OF[0]  # Act.NONE counts as IDLE
+_ACTIVITY_BY_STATE[:, 1, 1:] = _ACTIVITY_OF
+_ACTIVITY_BY_STATE[FAILED] = ACTIVITIES.index("failed")
 _EPS_S = 1e-9
 # Action kinds as plain ints for array work and loops: numpy compares with an IntEnum member
 # (or a numpy integer with one) tens of times slower than with an int.
 _IDLE, _HOLD, _PANORAMA, _DESCEND, _ASCEND = (int(a) for a in (Act.IDLE, Act.HOLD, Act.PANORAMA,
                                                                 Act.DESCEND, Act.ASCEND))
 _NONE, _HOP, _TRAVEL = int(Act.NONE), int(Act.HOP), int(Act.TRAVEL)
+# Kinds (+ 1, as `kind_in` indexes them) of the actions that end somewhere else.
+_MOVES = kind_in(np.arange(-1, max(a.value for a in Act) + 1), Act.HOP, Act.TRAVEL, Act.DESCEND,
+                 Act.ASCEND)
 _STREAMS = ("hops", "faults", "radio", "policy")
 _PLAN_MEMO = 4096  # hop plans remembered (about 1 kB each)
 _PLAN_MEMO_BATCH = 256  # larger batches (a team's travels) are planned without the memo
@@ -262,16 +275,23 @@ class World:
             return min(t + self.options.tick_s, limit)
         busy = self.busy_until[(self.status != FAILED) & (self.busy_until > t + _EPS_S)]
         nxt = float(busy.min()) if busy.size else t + self.options.idle_tick_s
-        return min(nxt, self.faults.next_time(t), limit)
+        if self._faults_scheduled():
+            nxt = min(nxt, self.faults.next_time(t))
+        return min(nxt, limit)
+
+    def _faults_scheduled(self) -> bool:
+        """Is any fault scheduled at all? Most missions have none, and then the clock and the
+        fault check skip their array work."""
+        f = self.faults
+        return bool(f.rockfalls) or bool((f.robot_fail_s < math.inf).any()) \
+            or bool((f.radio_fail_s < math.inf).any())
 
     def _advance(self, t_next: float) -> None:
         t0 = self.t
         t_end = self._move_data(t0, t_next)
         dt = t_end - t0
         busy = self.busy_until > t0 + _EPS_S
-        activity = np.where(busy, _ACTIVITY_OF[np.maximum(self.action, 0)], 1)
-        activity[~busy & (self.status == STOWED)] = 0
-        activity[self.status == FAILED] = ACTIVITIES.index("failed")
+        activity = _ACTIVITY_BY_STATE[self.status, busy.view(np.int8), self.action + 1]
         self.time_in_s[np.arange(self.n), activity] += dt  # one cell per robot
         self.t = t_end
         if not self.done:
@@ -284,17 +304,23 @@ class World:
 
     # -- starting actions ------------------------------------------------------------------
     def _start(self, actions: Actions) -> None:
-        free = self.free
-        kind = np.where(free, actions.kind, _NONE)
+        # The free robots' orders grouped by kind, in robot order: usually one robot is free,
+        # so a pass in Python beats a numpy mask per kind.
+        free = np.flatnonzero(self.free)
+        by_kind: dict[int, list[int]] = {}
+        for i, k in zip(free.tolist(), actions.kind[free].tolist(), strict=True):
+            by_kind.setdefault(k, []).append(i)
+        if not by_kind.keys() - {_NONE}:
+            return
         stowed = self.status == STOWED
-        for k in (Act.HOLD, Act.IDLE):
-            for i in np.flatnonzero(kind == int(k)).tolist():
-                dur = float(actions.duration_s[i]) if k == Act.HOLD else 0.0
-                self._begin(i, k, dur)
+        for i in by_kind.get(_HOLD, ()):
+            self._begin(i, Act.HOLD, float(actions.duration_s[i]))
+        for i in by_kind.get(_IDLE, ()):
+            self._begin(i, Act.IDLE, 0.0)
         def refuse(i: int, a: Act, why: str) -> None:
             self._refuse(i, ACT_NAMES[a], why)
 
-        for i in np.flatnonzero(kind == _PANORAMA).tolist():
+        for i in by_kind.get(_PANORAMA, ()):
             if stowed[i]:
                 refuse(i, Act.PANORAMA, "on the surface (descend first)")
             else:
@@ -303,9 +329,9 @@ class World:
         depth = self.cave.base0[2] - self.cave.base1[2]
         for k, fn, want in ((Act.DESCEND, skylight_descent, True),
                             (Act.ASCEND, skylight_ascent, False)):
-            idx = np.flatnonzero(kind == int(k))
-            if idx.size == 0:
+            if int(k) not in by_kind:
                 continue
+            idx = np.array(by_kind[int(k)], np.int64)
             ok_place = stowed[idx] if want else ~stowed[idx] & self._at_foot(idx)
             mode = self.options.descent_mode if want else "burn_coast"
             cost = fn(np.full(idx.size, depth), self.g, fuel_kg=self.usable_fuel(idx),
@@ -322,9 +348,9 @@ class World:
                     self._begin(i, k, float(cost["t_s"][j]),
                                 propellant_kg=float(cost["propellant_kg"][j]))
 
-        idx = np.flatnonzero(kind_in(kind, Act.HOP, Act.TRAVEL))
-        if idx.size:
-            self._start_hops(idx, actions.target[idx], stowed, kind[idx] == _TRAVEL)
+        if _HOP in by_kind or _TRAVEL in by_kind:
+            idx = np.array(sorted(by_kind.get(_HOP, []) + by_kind.get(_TRAVEL, [])), np.int64)
+            self._start_hops(idx, actions.target[idx], stowed, actions.kind[idx] == _TRAVEL)
 
     def _start_hops(self, idx: np.ndarray, target: np.ndarray, stowed: np.ndarray,
                     travel: np.ndarray) -> None:
@@ -336,51 +362,56 @@ class World:
         leg; the last leg's landing error stands.
         """
         on_surface = stowed[idx]
-        for i, tr in zip(idx[on_surface], travel[on_surface], strict=True):
-            self._refuse(i, "travel" if tr else "hop", "on the surface (descend first)")
-        keep = ~on_surface
-        idx, target, travel = idx[keep], target[keep], travel[keep]
+        if on_surface.any():
+            for i, tr in zip(idx[on_surface], travel[on_surface], strict=True):
+                self._refuse(i, "travel" if tr else "hop", "on the surface (descend first)")
+            keep = ~on_surface
+            idx, target, travel = idx[keep], target[keep], travel[keep]
         if idx.size == 0:
             return
-        legs = [route(self.cave, self.pos[i], target[j], self.options.travel_hop_m,
-                      self.robot.radius_m) if travel[j] else target[j][None]
-                for j, i in enumerate(idx)]
-        n_legs = np.array([len(x) for x in legs])
-        owner = np.repeat(np.arange(idx.size), n_legs)
-        ends = np.concatenate(legs)
-        first = np.concatenate([[0], np.cumsum(n_legs)[:-1]])
-        starts = np.concatenate([np.vstack([self.pos[i][None], leg[:-1]])
-                                 for i, leg in zip(idx, legs, strict=True)])
+        if travel.any():
+            legs = [route(self.cave, self.pos[i], target[j], self.options.travel_hop_m,
+                          self.robot.radius_m) if travel[j] else target[j][None]
+                    for j, i in enumerate(idx)]
+            n_legs = [len(x) for x in legs]
+            owner = np.repeat(np.arange(idx.size), n_legs)  # the robot row of each leg
+            ends = np.concatenate(legs)
+            starts = np.concatenate([np.vstack([self.pos[i][None], leg[:-1]])
+                                     for i, leg in zip(idx, legs, strict=True)])
+        else:  # hops only (the usual order): one leg each, from where the robot stands
+            n_legs = [1] * idx.size
+            owner = np.arange(idx.size)
+            ends, starts = target, self.pos[idx]
+        first = list(accumulate(n_legs, initial=0))[:-1]  # first leg of each robot row
         fuel = self.usable_fuel(idx)
         plan = self.plan_hops(starts, ends, fuel[owner])
         ok_leg = plan.feasible & ~self._crosses_rockfall(starts, ends)
         spent = np.where(ok_leg, plan.propellant_kg, np.inf)
-        names = plan.reason_names()
         flown = []  # (robot row, number of legs flown)
-        for j in range(idx.size):
-            lo, n = first[j], n_legs[j]
-            good = np.cumprod(ok_leg[lo:lo + n]).astype(bool)
-            if self.fuel_limited:
-                good &= np.cumsum(spent[lo:lo + n]) <= fuel[j] + 1e-12
-            k = int(good.sum())
+        rows, last = [], []  # the legs flown, and the last leg of each robot that flies
+        for j, (lo, n) in enumerate(zip(first, n_legs, strict=True)):
+            k = self._legs_flown(ok_leg[lo:lo + n], spent[lo:lo + n], fuel[j])
             if k == 0:
-                why = names[lo].lower() if plan.reason[lo] else "a rock fall closes the passage"
-                if plan.reason[lo] == 0 and not ok_leg[lo]:
+                reason = int(plan.reason[lo])
+                why = plan.reason_names()[lo].lower() if reason else \
+                    "a rock fall closes the passage"
+                if reason == 0 and not ok_leg[lo]:
                     why = "a rock fall closes the passage"
                 elif ok_leg[lo]:
                     why = "not_enough_propellant"
                 self._refuse(idx[j], "travel" if travel[j] else "hop", why, target=target[j])
             else:
                 flown.append((j, k))
+                rows.extend(range(lo, lo + k))
+                last.append(len(rows) - 1)
         if not flown:
             return
-        rows = np.concatenate([first[j] + np.arange(k) for j, k in flown])
+        rows = np.array(rows, np.int64)
         flown_plan = plan if rows.size == len(ends) else _subset_plan(plan, rows)
         out = execute_hops(flown_plan, self.rng["hops"], self.g,
                            fuel_kg=fuel[owner[rows]], robot=self.robot,
                            mid_course=self.options.mid_course, config=self.hop_config)
-        last = np.cumsum([k for _, k in flown]) - 1
-        landing = out.landing[last].copy()
+        landing = out.landing[last]  # a copy (fancy index): adjusted below
         planned = ends[rows[last]]
         # A landing off the floor (or not resting on it) settles at the planned point: the
         # mid-course correction and the braking burn absorb the residual miss.
@@ -388,20 +419,37 @@ class World:
         bad = ~np.isfinite(fz) | (out.miss_m[last] > 0.5 * self.cave.spec.width_m)
         landing[bad] = planned[bad]
         landing[~bad, 2] = fz[~bad] + self.robot.radius_m
+        # Per-robot totals over its legs (a plain sum of one leg is that leg, so lone hops
+        # skip the numpy reductions).
+        prop_l, time_l = out.propellant_kg.tolist(), out.t_flight_s.tolist()
+        hard_l = out.hard_landing.tolist()
         start = 0
         for m, (j, k) in enumerate(flown):
             sl = slice(start, start + k)
             start += k
-            i = idx[j]
-            prop = float(out.propellant_kg[sl].sum())
+            i = int(idx[j])
+            if k == 1:
+                prop, dur = prop_l[sl.start], time_l[sl.start]
+            else:
+                prop, dur = float(out.propellant_kg[sl].sum()), float(out.t_flight_s[sl].sum())
             if self.fuel_limited:  # execution errors may ask a few grams more than planned
                 prop = min(prop, max(float(self.fuel_kg[i]), 0.0))
             self.fuel_kg[i] -= prop
             self.pending_pos[i] = landing[m]
             kind = Act.TRAVEL if travel[j] else Act.HOP
-            extra = {"legs": k, "of_legs": int(n_legs[j])} if travel[j] else {}
-            self._begin(i, kind, float(out.t_flight_s[sl].sum()), propellant_kg=prop,
-                        target=target[j], hard=bool(out.hard_landing[sl][-1]), **extra)
+            extra = {"legs": k, "of_legs": n_legs[j]} if travel[j] else {}
+            self._begin(i, kind, dur, propellant_kg=prop, target=target[j],
+                        hard=hard_l[start - 1], **extra)
+
+    def _legs_flown(self, ok: np.ndarray, spent: np.ndarray, fuel_kg: float) -> int:
+        """How many of a route's legs are flown: the leading legs that can be flown and (with
+        the propellant limit) whose running propellant the robot can afford."""
+        if ok.size == 1:  # a lone hop: no running sums to take
+            return int(bool(ok[0]) and (not self.fuel_limited or spent[0] <= fuel_kg + 1e-12))
+        good = np.cumprod(ok).astype(bool)
+        if self.fuel_limited:
+            good &= np.cumsum(spent) <= fuel_kg + 1e-12
+        return int(good.sum())
 
     def plan_hops(self, starts: np.ndarray, ends: np.ndarray, fuel_kg: np.ndarray) -> HopPlan:
         """Mesh-checked hops (`physics.hop.plan_hops`) in this cave with this robot, memoised
@@ -490,7 +538,7 @@ class World:
         if ending.size == 0:
             return
         kinds = self.action[ending]
-        moved = kind_in(kinds, Act.HOP, Act.TRAVEL, Act.DESCEND, Act.ASCEND)
+        moved = _MOVES[kinds + 1]
         if moved.any():
             rows = ending[moved]
             self.pos[rows] = self.pending_pos[rows]
@@ -560,9 +608,9 @@ class World:
         new = slice(self._n_delivered_rows, len(rows["msg_id"]))
         self._n_delivered_rows = len(rows["msg_id"])
         done_any = False
-        for mid, nb in zip(rows["msg_id"][new], rows["bytes"][new], strict=True):
-            mid = int(mid)
-            self._msg_received[mid] = self._msg_received.get(mid, 0) + int(nb)
+        ids, n_bytes = rows["msg_id"][new].tolist(), rows["bytes"][new].tolist()
+        for mid, nb in zip(ids, n_bytes, strict=True):
+            self._msg_received[mid] = self._msg_received.get(mid, 0) + nb
             if mid in self.messages and self._msg_received[mid] >= self.messages[mid][0]:
                 _, faces, vals = self.messages.pop(mid)
                 np.minimum.at(self.delivered_res, faces, vals)
@@ -578,6 +626,8 @@ class World:
 
     # -- faults ----------------------------------------------------------------------------
     def _apply_faults(self, t: float) -> None:
+        if not self._faults_scheduled():
+            return
         for i in np.flatnonzero((self.faults.robot_fail_s <= t + _EPS_S) & (self.status != FAILED)):
             self._fail(int(i), t, "random failure")
         lost = (self.faults.radio_fail_s <= t + _EPS_S) & self.radio_ok & (self.status != FAILED)
