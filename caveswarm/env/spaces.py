@@ -65,7 +65,14 @@ from dataclasses import dataclass
 import numpy as np
 from gymnasium import spaces
 
-from caveswarm.sim.actions import Act, Actions, along_passage, along_stations, passage_groups
+from caveswarm.sim.actions import (
+    Act,
+    Actions,
+    along_passage,
+    along_stations,
+    kind_in,
+    passage_groups,
+)
 from caveswarm.sim.world import ACTIVE, FAILED, STOWED, World
 
 OBS_NAMES = (
@@ -167,6 +174,7 @@ class Observer:
         self._settled_alive: bytes | None = None
         # robot -> (key, (7, 3) hop targets): the last targets of each robot (see hop_targets)
         self._hop_memo: dict[int, tuple[bytes, np.ndarray]] = {}
+        self._ahead_at: dict[int, bytes] = {}  # robot -> landing last queued (_plan_ahead)
         self._not_self = ~np.eye(world.n, dtype=bool)
         self.refresh(world)
 
@@ -373,18 +381,47 @@ class Observer:
 
     def _plan_targets(self, world: World, robots: np.ndarray) -> np.ndarray:
         """(R, 7, 3) hop targets of `robots`, from their stations (no locate again)."""
-        station = self.station[robots]
-        delta = np.empty((robots.size, 7))
+        return self._targets_at(world, self.station[robots], self.passage[robots],
+                                self._frontier[robots])  # fmt: skip
+
+    def _targets_at(self, world: World, station: np.ndarray, passage: np.ndarray,
+                    frontier: np.ndarray) -> np.ndarray:
+        """(R, 7, 3) hop targets from R stations on their passages, with their frontiers."""
+        delta = np.empty((station.size, 7))
         delta[:, :6] = HOP_DELTA_M
-        fr = self._frontier[robots]
-        has = np.isfinite(fr) & (np.abs(fr - station) > 0.5)
-        delta[:, 6] = np.clip(np.where(has, fr - station, 0.0), -self.max_hop_m,
+        has = np.isfinite(frontier) & (np.abs(frontier - station) > 0.5)
+        delta[:, 6] = np.clip(np.where(has, frontier - station, 0.0), -self.max_hop_m,
                               self.max_hop_m)
-        targets = along_stations(world.cave, np.repeat(station, 7),
-                                 np.repeat(self.passage[robots], 7), delta.ravel(), 0.0,
-                                 world.robot.radius_m).reshape(-1, 7, 3)
+        targets = along_stations(world.cave, np.repeat(station, 7), np.repeat(passage, 7),
+                                 delta.ravel(), 0.0, world.robot.radius_m).reshape(-1, 7, 3)
         targets[~has, 6] = np.nan
         return targets
+
+    def _plan_ahead(self, world: World) -> None:
+        """Queue the hop actions of the robots in flight, at their landing, with the World
+        (`World.plan_ahead`), and keep their targets. When such a robot lands, `refresh`
+        finds the same station (and, if no bin opened or closed meanwhile, the same
+        frontier), so its mask is planned in a batch with others, not in a call of its own."""
+        flying = np.flatnonzero(~world.free & (world.status == ACTIVE)
+                                & kind_in(world.action, Act.HOP, Act.TRAVEL))  # fmt: skip
+        new = [i for i in flying.tolist()
+               if self._ahead_at.get(i) != world.pending_pos[i].tobytes()]  # fmt: skip
+        if not new:
+            return
+        rows = np.array(new, np.int64)
+        land = world.pending_pos[rows]
+        station, _, passage = world.cave.locate(land)
+        frontier = self._nearest_open(station, passage)
+        targets = self._targets_at(world, station, passage, frontier)
+        for r, i in enumerate(new):
+            self._ahead_at[i] = land[r].tobytes()
+            key = (station[r : r + 1].tobytes() + passage[r : r + 1].tobytes()
+                   + frontier[r : r + 1].tobytes())  # as `_hop_key` will find it  # fmt: skip
+            self._hop_memo[i] = (key, targets[r])
+        flat = targets.reshape(-1, 3)
+        ok = np.isfinite(flat).all(axis=1)
+        world.plan_ahead(np.repeat(land, 7, axis=0)[ok], flat[ok],
+                         np.repeat(world.usable_fuel(rows), 7)[ok])  # fmt: skip
 
     def masks(self, world: World) -> tuple[np.ndarray, np.ndarray]:
         """(N, N_ACTIONS) int8 feasibility mask and the (N, 7, 3) hop targets behind it."""
@@ -395,6 +432,8 @@ class Observer:
         stowed = free & (world.status == STOWED)
         act = np.flatnonzero(free & (world.status == ACTIVE))
         targets = self.hop_targets(world, act)
+        if self.exact_masks:
+            self._plan_ahead(world)
         if act.size:
             if self.exact_masks:
                 hops = world.hops_feasible(np.repeat(act, 7), targets[act].reshape(-1, 3))

@@ -175,7 +175,8 @@ class World:
 
         self._rock_closed: list[tuple[int, float]] = []
         # Hop plans by (start, target, propellant): worlds of one cave and robot may share it.
-        self.plan_memo: dict[bytes, tuple] = {}
+        self.plan_memo: dict[bytes, np.ndarray] = {}
+        self._ahead: dict[bytes, np.ndarray] = {}  # hops to plan with the next batch (plan_ahead)
         self.done = False
         self.outcome = ""
         self.reseed(scenario.seed)
@@ -457,29 +458,45 @@ class World:
         own, so a hop asked about twice (an env's action mask, then the order itself) is
         planned once with bit-identical results. Only small batches (what a step of a few
         free robots asks) go through the memo; it holds packed rows (`HopPlan.packed`), at most
-        _PLAN_MEMO, and is dropped when full."""
+        _PLAN_MEMO, and is dropped when full. Hops queued by `plan_ahead` are planned in the
+        same batch as the first ones the memo lacks."""
         fuel_kg = np.asarray(fuel_kg, np.float64)
         if len(starts) == 0 or len(starts) > _PLAN_MEMO_BATCH:
             return plan_hops(self.cave, starts, ends, fuel_kg=fuel_kg, robot=self.robot,
                              g=self.g, config=self.hop_config)
-        keys = [row.tobytes() for row in np.column_stack([starts, ends, fuel_kg])]
+        asked = np.column_stack([starts, ends, fuel_kg])  # (K, 7): the memo's keys
+        keys = [row.tobytes() for row in asked]
         rows = [self.plan_memo.get(k) for k in keys]
-        miss: dict[bytes, int] = {}  # a hop asked twice in one batch is planned once
-        for j, (k, row) in enumerate(zip(keys, rows, strict=True)):
-            if row is None:
-                miss.setdefault(k, j)
+        # A hop asked twice in one batch is planned once.
+        miss = {k: a for k, a, row in zip(keys, asked, rows, strict=True) if row is None}
         if miss:
-            m = np.fromiter(miss.values(), np.int64, len(miss))
-            new = plan_hops(self.cave, starts[m], ends[m], fuel_kg=fuel_kg[m], robot=self.robot,
-                            g=self.g, config=self.hop_config)
+            miss.update((k, a) for k, a in self._ahead.items() if k not in self.plan_memo)
+            self._ahead.clear()
+            todo = np.stack(list(miss.values()))
+            a, b, f = (np.ascontiguousarray(todo[:, c]) for c in (slice(0, 3), slice(3, 6), 6))
+            new = plan_hops(self.cave, a, b, fuel_kg=f, robot=self.robot, g=self.g,
+                            config=self.hop_config)
             if len(self.plan_memo) + len(miss) > _PLAN_MEMO:
                 self.plan_memo.clear()
-            # Rows of one small array per batch (at most _PLAN_MEMO_BATCH rows of 160 B).
+            # Rows of one small array per batch (at most 2 _PLAN_MEMO_BATCH rows of 160 B).
             for k, row in zip(miss, new.packed(), strict=True):
                 self.plan_memo[k] = row
             rows = [self.plan_memo[k] if row is None else row
                     for k, row in zip(keys, rows, strict=True)]
         return HopPlan.unpacked(np.stack(rows))
+
+    def plan_ahead(self, starts: np.ndarray, ends: np.ndarray, fuel_kg: np.ndarray) -> None:
+        """Queue hops likely to be asked soon (an env's masks at the landing of a robot in
+        flight): `plan_hops` plans them with the next hops its memo lacks, in one batch, so
+        the planner's fixed cost per call is shared. Only what the memo holds changes, never
+        a result. At most _PLAN_MEMO_BATCH hops wait; more are left to be planned when asked."""
+        asked = np.column_stack([starts, ends, np.asarray(fuel_kg, np.float64)])
+        for a in asked:
+            if len(self._ahead) >= _PLAN_MEMO_BATCH:
+                break
+            k = a.tobytes()
+            if k not in self.plan_memo:
+                self._ahead[k] = a
 
     def hops_feasible(self, robots: np.ndarray, targets: np.ndarray) -> np.ndarray:
         """Would a hop of each of `robots` to its row of `targets` be accepted now? The checks
