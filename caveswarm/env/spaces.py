@@ -149,6 +149,14 @@ class CaveBins:
         return cls(offset, n_bins, length, face_bin, faces, area, face_area)
 
 
+def _targets_key(station: np.ndarray, passage: np.ndarray, frontier: np.ndarray, i: int
+                 ) -> bytes:
+    """What row i's hop targets follow from (its station, passage and frontier), as exact
+    bytes: the key under which the observer keeps a robot's targets."""
+    return (station[i : i + 1].tobytes() + passage[i : i + 1].tobytes()
+            + frontier[i : i + 1].tobytes())  # fmt: skip
+
+
 class Observer:
     """Computes observations, the centralised state, masks and the decoded World orders."""
 
@@ -365,7 +373,8 @@ class Observer:
         kept per robot under those (exact bytes) and reused while they stay: a robot that held
         or took a panorama asks again from where it stood."""
         out = np.full((world.n, 7, 3), np.nan)
-        keys = {i: self._hop_key(i) for i in robots.tolist()}
+        keys = {i: _targets_key(self.station, self.passage, self._frontier, i)
+                for i in robots.tolist()}  # fmt: skip
         miss = [i for i, key in keys.items() if self._hop_memo.get(i, (None,))[0] != key]
         if miss:
             new = self._plan_targets(world, np.array(miss, np.int64))
@@ -374,10 +383,6 @@ class Observer:
         for i in keys:
             out[i] = self._hop_memo[i][1]
         return out
-
-    def _hop_key(self, i: int) -> bytes:
-        return (self.station[i : i + 1].tobytes() + self.passage[i : i + 1].tobytes()
-                + self._frontier[i : i + 1].tobytes())  # fmt: skip
 
     def _plan_targets(self, world: World, robots: np.ndarray) -> np.ndarray:
         """(R, 7, 3) hop targets of `robots`, from their stations (no locate again)."""
@@ -415,9 +420,7 @@ class Observer:
         targets = self._targets_at(world, station, passage, frontier)
         for r, i in enumerate(new):
             self._ahead_at[i] = land[r].tobytes()
-            key = (station[r : r + 1].tobytes() + passage[r : r + 1].tobytes()
-                   + frontier[r : r + 1].tobytes())  # as `_hop_key` will find it  # fmt: skip
-            self._hop_memo[i] = (key, targets[r])
+            self._hop_memo[i] = (_targets_key(station, passage, frontier, r), targets[r])
         flat = targets.reshape(-1, 3)
         ok = np.isfinite(flat).all(axis=1)
         world.plan_ahead(np.repeat(land, 7, axis=0)[ok], flat[ok],
