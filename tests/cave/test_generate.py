@@ -71,8 +71,9 @@ def test_kazumura_full_length():
 def test_guarantees_over_random_specs(
     seed, width, aspect, sinuosity, rough, branches, boulders, floor_fraction, roof
 ):
-    # Height >= 1.2 m: branches (0.7 of the size) must still fit the robot (0.75 m).
-    height = max(width * aspect, 1.2)
+    # Branches (0.7 of the size) must still fit the robot: the spec asks 2 (clearance +
+    # roughness) + 0.1 m, with the robot's clearance 0.15 + 0.05 m.
+    height = max(width * aspect, (2.0 * (0.2 + rough) + 0.1) / 0.7 + 1e-6)
     spec = preset(
         "paper",
         length_m=150.0,
