@@ -173,8 +173,7 @@ class Observer:
         self.max_hop_m = max_hop_m
         self.exact_masks = exact_masks
         self.cum_target = np.concatenate([[0.0], np.cumsum(self.bins.target_area)])
-        self._map_updates: int | None = None  # the world's map_updates last read
-        self._imaged_faces: np.ndarray | None = None  # faces imaged well enough, last read
+        self._imaged_updates: int | None = None  # the world's imaged_updates last read
         self._pos: np.ndarray | None = None  # robot positions last read
         self._open_centres: dict[int, np.ndarray] = {}  # per passage, until the map changes
         # observe's columns that only change with a refresh or a failure (_settled_columns)
@@ -191,7 +190,9 @@ class Observer:
         """Re-read what changed: imaged wall per bin (after a map update), the stations of the
         robots that moved, and frontiers (all after a map update, else those that moved).
         `observe`, `hop_targets` and `masks` read the world as of the last refresh."""
-        map_changed = world.map_updates != self._map_updates and self._read_map(world)
+        map_changed = world.imaged_updates != self._imaged_updates
+        if map_changed:
+            self._read_map(world)
         moved = self._moved(world.pos)
         if moved.size:
             self._locate(world, moved)
@@ -204,25 +205,19 @@ class Observer:
         if map_changed or moved.size:
             self._settled = None
 
-    def _read_map(self, world: World) -> bool:
-        """Imaged wall per bin and the open bins after a map update. False if no face crossed
-        the resolution either way: then they stand as they are (most updates: a team images
-        much wall again, or not well enough). Every face is compared, not only the targets: a
-        contiguous compare costs less than gathering the targets' values."""
+    def _read_map(self, world: World) -> None:
+        """Imaged wall per bin and the open bins, after a face crossed the resolution (the
+        World keeps `imaged` and counts its changes; most map updates change nothing: a team
+        images much wall again, or not well enough)."""
         b = self.bins
-        self._map_updates = world.map_updates
-        imaged = world.coverage.best_res_mm2_per_px <= world.res_target
-        if self._imaged_faces is not None and np.array_equal(imaged, self._imaged_faces):
-            return False
-        self._imaged_faces = imaged
-        ok = imaged[b.target_faces]
+        self._imaged_updates = world.imaged_updates
+        ok = world.imaged[b.target_faces]
         self.imaged_bin = np.bincount(b.face_bin[ok], b.face_area[ok],
                                       minlength=b.target_area.size)  # fmt: skip
         self.imaged_area_m2 = float(self.imaged_bin.sum())
         self.cum_imaged = np.concatenate([[0.0], np.cumsum(self.imaged_bin)])
         self.open_bin = (b.target_area > 0) & (self.imaged_bin < FRONTIER_DONE_FRAC * b.target_area)
         self._open_centres = {}
-        return True
 
     def _moved(self, pos: np.ndarray) -> np.ndarray:
         """Rows of `pos` whose bytes differ from the positions last read (all of them at

@@ -172,6 +172,11 @@ class World:
         self.delivered_fraction = 0.0
         self.delivered_area_m2 = 0.0
         self.map_updates = 0  # coverage updates so far: readers can tell when the map changed
+        # Faces imaged at the target resolution (best_res <= res_target), kept up to date by
+        # each capture from the faces it improved, and how often that set changed: readers
+        # learn whether anything crossed the resolution without a pass over every face.
+        self.imaged = self.coverage.best_res_mm2_per_px <= self.res_target
+        self.imaged_updates = 0
 
         self._rock_closed: list[tuple[int, float]] = []
         # Hop plans by (start, target, propellant): worlds of one cave and robot may share it.
@@ -585,6 +590,11 @@ class World:
         res = self.coverage.capture(self.pos[robots], self.heading(robots),
                                     t_s=self.action_start[robots], robot_ids=robots)
         self.map_updates += 1
+        improved = res.improved
+        now = self.coverage.best_res_mm2_per_px[improved] <= self.res_target
+        if (now != self.imaged[improved]).any():
+            self.imaged[improved] = now
+            self.imaged_updates += 1
         n_bytes = np.round(res.data_bytes).astype(np.int64)
         ids = self.transport.generate(robots + 2, n_bytes, self.t)
         # The map records which robot gave each improved face its new best value.

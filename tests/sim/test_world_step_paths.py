@@ -56,3 +56,30 @@ def test_no_faults_means_no_fault_work_and_a_loss_still_happens():
     while lossy.t < 40.0 and not lossy.done:
         lossy.step()
     assert lossy.status[1] == FAILED
+
+
+def test_imaged_faces_follow_the_map():
+    """`World.imaged` is the map's faces at the target resolution after every step, and
+    `imaged_updates` counts exactly the captures that changed it."""
+    w = _small()
+    w.step(Actions.none(w.n).set(np.arange(w.n), Act.DESCEND))
+    changes = 0
+    for k in range(40):
+        while not w.free.any():
+            w.step()
+        before = w.imaged.copy()
+        free = np.flatnonzero(w.free)
+        order = Actions.none(w.n)
+        if k % 2:
+            order.set(free, Act.PANORAMA)
+        else:
+            order.set(free, Act.HOP, along_passage(w.cave, w.pos[free], 4.0, 0.0,
+                                                   w.robot.radius_m))  # fmt: skip
+        updates = w.imaged_updates
+        w.step(order)
+        now = w.coverage.best_res_mm2_per_px <= w.res_target
+        assert np.array_equal(w.imaged, now)
+        changed = not np.array_equal(before, now)
+        assert w.imaged_updates == updates + changed
+        changes += changed
+    assert changes >= 2  # the walk imaged new wall more than once
