@@ -313,7 +313,8 @@ class Observer:
         o[~alive] = 0.0
         # = np.nan_to_num(o, nan=0.0, posinf=0.0, neginf=0.0), minus its dispatch cost.
         np.copyto(o, 0.0, where=~np.isfinite(o))
-        np.clip(o, OBS_LOW, OBS_HIGH, out=o)
+        # = np.clip(o, OBS_LOW, OBS_HIGH) for the finite values left, minus its dispatch cost
+        np.minimum(np.maximum(o, OBS_LOW, out=o), OBS_HIGH, out=o)
         return o.astype(np.float32)
 
     def _settled_columns(self, world: World, alive: np.ndarray) -> np.ndarray:

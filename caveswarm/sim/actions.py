@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import IntEnum
+from functools import lru_cache
 
 import numpy as np
 
@@ -30,9 +31,16 @@ _N_KINDS = max(a.value for a in Act) + 2  # kinds run from NONE = -1 without gap
 def kind_in(kind: np.ndarray, *kinds: Act) -> np.ndarray:
     """Elementwise `kind in kinds` for valid kinds, by table lookup (np.isin costs ten
     times more on a team-sized array, and this runs several times a step)."""
+    return _kind_table(kinds)[kind + 1]
+
+
+@lru_cache(maxsize=16)
+def _kind_table(kinds: tuple[Act, ...]) -> np.ndarray:
+    """(_N_KINDS,) bool, read-only: True at index k + 1 for each kind k in `kinds`."""
     table = np.zeros(_N_KINDS, bool)
     table[[int(k) + 1 for k in kinds]] = True
-    return table[kind + 1]
+    table.flags.writeable = False
+    return table
 
 
 @dataclass
