@@ -181,7 +181,9 @@ class Observer:
         self._settled_alive: bytes | None = None
         # robot -> (key, (7, 3) hop targets): the last targets of each robot (see hop_targets)
         self._hop_memo: dict[int, tuple[bytes, np.ndarray]] = {}
-        self._ahead_at: dict[int, bytes] = {}  # robot -> landing last queued (_plan_ahead)
+        # robot -> (landing bytes, its station, offset, passage): the landing last queued
+        # (_plan_ahead), located then, so that `_locate` need not locate it again on arrival
+        self._ahead_at: dict[int, tuple[bytes, float, float, int]] = {}
         self._not_self = ~np.eye(world.n, dtype=bool)
         self.refresh(world)
 
@@ -231,18 +233,28 @@ class Observer:
 
     def _locate(self, world: World, rows: np.ndarray) -> None:
         """Station, offset and passage of `rows` (cave.locate works row by row, so locating
-        only the robots that moved gives the same arrays). New arrays, not written in place:
+        only the robots that moved gives the same arrays; a robot that landed where
+        `_plan_ahead` located its landing takes that answer). New arrays, not written in place:
         callers may hold the old ones."""
-        station, offset, passage = world.cave.locate(world.pos[rows])
+        pos = world.pos
         if self._pos is None:
-            self._pos = world.pos.copy()
-            self.station, self.offset, self.passage = station, offset, passage
+            self._pos = pos.copy()
+            self.station, self.offset, self.passage = world.cave.locate(pos[rows])
             return
-        self._pos[rows] = world.pos[rows]
+        self._pos[rows] = pos[rows]
         self.station = self.station.copy()
         self.offset = self.offset.copy()
         self.passage = self.passage.copy()
-        self.station[rows], self.offset[rows], self.passage[rows] = station, offset, passage
+        todo = []
+        for i in rows.tolist():
+            known = self._ahead_at.get(i)
+            if known is not None and known[0] == pos[i].tobytes():
+                self.station[i], self.offset[i], self.passage[i] = known[1:]
+            else:
+                todo.append(i)
+        if todo:
+            self.station[todo], self.offset[todo], self.passage[todo] = \
+                world.cave.locate(pos[todo])  # fmt: skip
 
     def _windows(self) -> np.ndarray:
         """(2, N): the imaged fraction of the target wall within `WINDOW_M` behind (row 0)
@@ -406,16 +418,17 @@ class Observer:
         flying = np.flatnonzero(~world.free & (world.status == ACTIVE)
                                 & kind_in(world.action, Act.HOP, Act.TRAVEL))  # fmt: skip
         new = [i for i in flying.tolist()
-               if self._ahead_at.get(i) != world.pending_pos[i].tobytes()]  # fmt: skip
+               if self._ahead_at.get(i, (None,))[0] != world.pending_pos[i].tobytes()]  # fmt: skip
         if not new:
             return
         rows = np.array(new, np.int64)
         land = world.pending_pos[rows]
-        station, _, passage = world.cave.locate(land)
+        station, offset, passage = world.cave.locate(land)
         frontier = self._nearest_open(station, passage)
         targets = self._targets_at(world, station, passage, frontier)
-        for r, i in enumerate(new):
-            self._ahead_at[i] = land[r].tobytes()
+        at = zip(station.tolist(), offset.tolist(), passage.tolist(), strict=True)
+        for r, (i, loc) in enumerate(zip(new, at, strict=True)):
+            self._ahead_at[i] = (land[r].tobytes(), *loc)
             self._hop_memo[i] = (_targets_key(station, passage, frontier, r), targets[r])
         flat = targets.reshape(-1, 3)
         ok = np.isfinite(flat).all(axis=1)
