@@ -304,9 +304,20 @@ def to_networkx(
 
 # --------------------------------------------------------------------------------------------
 # Store-and-forward transport
+#
+# An interval moves a few hundred chunks among a few dozen nodes, sizes at which numpy's fixed
+# cost per call outweighs the work. So the transport keeps the integer fields of all chunks in
+# one array (selecting, appending or logging chunks is one call, not one per field), and its
+# hot paths call numpy's C entry points directly (np.count_nonzero, ndarray.nonzero,
+# ufunc.reduce) instead of .any(), .all(), np.flatnonzero and .sum(), whose Python wrappers
+# cost more than the work here.
 
 DROP_REASONS = ("buffer_full", "node_failed", "destination_failed")
 _UNBOUNDED = np.int64(1) << 62  # the base's buffer (and the budget of a link nobody uses)
+# Rows of `Transport._chunks` (int64, one column per chunk); the first three, the message's
+# identity, are also the first rows of the delivery log.
+_ID, _SRC, _DST, _HOLDER, _BYTES = range(5)
+_WHO = slice(_ID, _DST + 1)  # the rows that say which message a chunk is part of
 
 
 def _ancestors(lift: list[np.ndarray], v: np.ndarray, k: np.ndarray) -> np.ndarray:
@@ -314,14 +325,18 @@ def _ancestors(lift: list[np.ndarray], v: np.ndarray, k: np.ndarray) -> np.ndarr
     v = v.copy()
     for bit, table in enumerate(lift):
         m = ((k >> bit) & 1).astype(bool)
-        if m.any():
+        if np.count_nonzero(m):
             v[m] = table[v[m]]
     return v
 
 
 @dataclass
 class _StepContext:
-    """What one interval's waves share: the routing tree and the budgets left."""
+    """What one interval's waves share: the routing tree and the budgets left.
+
+    ``downlink``: some chunk is bound away from the base (chunks made during the interval copy
+    the destination of the one they split from, so this holds for the whole interval).
+    """
 
     depth: np.ndarray
     parent: np.ndarray
@@ -329,6 +344,7 @@ class _StepContext:
     budget: np.ndarray
     free: np.ndarray
     t_end: float
+    downlink: bool
 
 
 class Transport:
@@ -342,7 +358,8 @@ class Transport:
     ("destination_failed"). Delivered chunks carry their creation time, so latency is known to
     the resolution of the interval (delivery is stamped at the interval's end).
 
-    Message state is a structure of arrays, one row per (message, holder) chunk.
+    Message state is a table with one column per (message, holder) chunk: `_chunks` (5, K)
+    int64 with rows _ID, _SRC, _DST, _HOLDER, _BYTES, and `_created` (K,) float64 (s).
     """
 
     def __init__(self, n_nodes: int, buffer_bytes: int | np.ndarray, base: int = 0):
@@ -358,11 +375,7 @@ class Transport:
         self.base = int(base)
         self.capacity_bytes = cap
         self.alive = np.ones(n_nodes, bool)
-        self._id = np.zeros(0, np.int64)
-        self._src = np.zeros(0, np.int64)
-        self._dst = np.zeros(0, np.int64)
-        self._holder = np.zeros(0, np.int64)
-        self._bytes = np.zeros(0, np.int64)
+        self._chunks = np.zeros((5, 0), np.int64)
         self._created = np.zeros(0, np.float64)
         self._next_id = 0
         self.generated_bytes = 0
@@ -378,13 +391,12 @@ class Transport:
     # ---- bookkeeping -----------------------------------------------------------------------
     def buffered(self) -> np.ndarray:
         """Bytes held by each node (N,)."""
-        return np.bincount(self._holder, weights=self._bytes, minlength=self.n_nodes).astype(
-            np.int64
-        )
+        c = self._chunks
+        return np.bincount(c[_HOLDER], weights=c[_BYTES], minlength=self.n_nodes).astype(np.int64)
 
     @property
     def buffered_bytes(self) -> int:
-        return int(self._bytes.sum())
+        return int(np.add.reduce(self._chunks[_BYTES]))
 
     def ledger(self) -> dict[str, object]:
         """Totals in bytes: generated, delivered, buffered, dropped by reason."""
@@ -415,22 +427,17 @@ class Transport:
         }
 
     def _record(self, rows: np.ndarray, n_bytes: np.ndarray, t_s: float) -> None:
+        """Log `n_bytes` (k,) of chunks `rows` (k,) as delivered at t_s (the chunks keep them)."""
         if rows.size:
-            self._log_delivered(
-                self._id[rows], self._src[rows], self._dst[rows], n_bytes, self._created[rows], t_s
-            )
-            self.delivered_bytes += int(n_bytes.sum())
+            who = np.take(self._chunks[_WHO], rows, axis=1)
+            self._log_delivered(who, n_bytes, self._created[rows], t_s)
+            self.delivered_bytes += int(np.add.reduce(n_bytes))
 
     def _log_delivered(
-        self,
-        ids: np.ndarray,
-        src: np.ndarray,
-        dst: np.ndarray,
-        n_bytes: np.ndarray,
-        created: np.ndarray | float,
-        t_s: float,
+        self, who: np.ndarray, n_bytes: np.ndarray, created: np.ndarray | float, t_s: float
     ) -> None:
-        """Append delivered rows: msg_id, src, dst, bytes (k,), created (k,) or one time, t_s."""
+        """Append delivered rows: who (3, k) msg_id, src, dst; bytes (k,); created (k,) or one
+        time; delivered at t_s."""
         start = self._n_delivered
         end = start + n_bytes.shape[0]
         if end > self._delivered_int.shape[1]:
@@ -439,9 +446,7 @@ class Transport:
             grown_i[:, :start] = self._delivered_int[:, :start]
             grown_s[:, :start] = self._delivered_s[:, :start]
             self._delivered_int, self._delivered_s = grown_i, grown_s
-        self._delivered_int[0, start:end] = ids
-        self._delivered_int[1, start:end] = src
-        self._delivered_int[2, start:end] = dst
+        self._delivered_int[:3, start:end] = who
         self._delivered_int[3, start:end] = n_bytes
         self._delivered_s[0, start:end] = created
         self._delivered_s[1, start:end] = t_s
@@ -449,28 +454,24 @@ class Transport:
 
     def _keep(self, sel: np.ndarray) -> None:
         """Keep the chunks selected by a mask or an index array (in that order)."""
-        self._id = self._id[sel]
-        self._src = self._src[sel]
-        self._dst = self._dst[sel]
-        self._holder = self._holder[sel]
-        self._bytes = self._bytes[sel]
+        if sel.dtype == bool:
+            sel = sel.nonzero()[0]
+        self._chunks = np.take(self._chunks, sel, axis=1)
         self._created = self._created[sel]
 
-    def _append(
-        self,
-        ids: np.ndarray,
-        src: np.ndarray,
-        dst: np.ndarray,
-        holder: np.ndarray,
-        n_bytes: np.ndarray,
-        created: np.ndarray,
-    ) -> None:
-        self._id = np.concatenate([self._id, ids])
-        self._src = np.concatenate([self._src, src])
-        self._dst = np.concatenate([self._dst, dst])
-        self._holder = np.concatenate([self._holder, holder])
-        self._bytes = np.concatenate([self._bytes, n_bytes])
+    def _append(self, chunks: np.ndarray, created: np.ndarray) -> None:
+        """Add chunks (5, k) (rows as `_chunks`) created at `created` (k,) after the others."""
+        self._chunks = np.concatenate([self._chunks, chunks], axis=1)
         self._created = np.concatenate([self._created, created])
+
+    def _split(self, rows: np.ndarray, holder: np.ndarray, n_bytes: np.ndarray) -> None:
+        """Move n_bytes (k,) of chunks `rows` (k,) (less than each holds) into new chunks at
+        `holder` (k,), appended in that order."""
+        self._chunks[_BYTES][rows] -= n_bytes
+        new = np.take(self._chunks, rows, axis=1)
+        new[_HOLDER] = holder
+        new[_BYTES] = n_bytes
+        self._append(new, self._created[rows])
 
     # ---- traffic in ------------------------------------------------------------------------
     def generate(
@@ -529,10 +530,12 @@ class Transport:
         live = ok & ~here & (nb > 0)
         if here.any():
             self.delivered_bytes += int(nb[here].sum())
-            self._log_delivered(ids[here], src[here], dst_a[here], nb[here], float(t_s), float(t_s))
+            who = np.stack([ids[here], src[here], dst_a[here]])
+            self._log_delivered(who, nb[here], float(t_s), float(t_s))
         if live.any():
-            created = np.full(live.sum(), float(t_s))
-            self._append(ids[live], src[live], dst_a[live], src[live], nb[live], created)
+            # a new message's chunk is held by its source
+            chunks = np.stack([ids, src, dst_a, src, nb])[:, live]
+            self._append(chunks, np.full(chunks.shape[1], float(t_s)))
         return ids
 
     def fail(self, nodes: int | np.ndarray) -> None:
@@ -541,10 +544,11 @@ class Transport:
         if nodes.size and (nodes.min() < 0 or nodes.max() >= self.n_nodes):
             raise ConfigError("radio.fail", nodes.tolist(), f"node indices in [0, {self.n_nodes})")
         self.alive[nodes] = False
-        at_dead = ~self.alive[self._holder]
-        self.dropped_bytes["node_failed"] += int(self._bytes[at_dead].sum())
-        to_dead = ~at_dead & ~self.alive[self._dst]
-        self.dropped_bytes["destination_failed"] += int(self._bytes[to_dead].sum())
+        c = self._chunks
+        at_dead = ~self.alive[c[_HOLDER]]
+        self.dropped_bytes["node_failed"] += int(c[_BYTES][at_dead].sum())
+        to_dead = ~at_dead & ~self.alive[c[_DST]]
+        self.dropped_bytes["destination_failed"] += int(c[_BYTES][to_dead].sum())
         self._keep(~(at_dead | to_dead))
 
     # ---- one interval ----------------------------------------------------------------------
@@ -558,37 +562,39 @@ class Transport:
         if not (dt_s >= 0):
             raise ConfigError("radio.dt_s", dt_s, "must be >= 0 s")
         depth = routes.hops
-        if not self.alive.all() and (depth[~self.alive] >= 0).any():
+        if np.count_nonzero(self.alive) < n and (depth[~self.alive] >= 0).any():
             raise ConfigError(
                 "radio.routes",
                 "through failed nodes",
                 "build links with alive=transport.alive after a failure",
             )
-        if self._bytes.size == 0 or dt_s == 0 or int(depth.max()) <= 0:
+        if self._chunks.shape[1] == 0 or dt_s == 0 or int(np.maximum.reduce(depth)) <= 0:
             return
         parent = routes.next_hop
         t_end = float(t_s + dt_s)
         budget = _tree_budgets(links, parent, dt_s)
         free = self.capacity_bytes - self.buffered()
-        ctx = _StepContext(depth, parent, None, budget, free, t_end)
-        downlink = self._dst != self.base
-        if downlink.any():
+        downlink = self._chunks[_DST] != self.base
+        ctx = _StepContext(
+            depth, parent, None, budget, free, t_end, downlink=bool(np.count_nonzero(downlink))
+        )
+        if ctx.downlink:
             par_self = np.where(parent >= 0, parent, np.arange(n))
             lift = [par_self]
             while (1 << len(lift)) <= int(depth.max()):
                 lift.append(lift[-1][lift[-1]])
             ctx.lift = lift
             # downlink first: commands are small and urgent
-            rows = np.flatnonzero(downlink)
+            rows = downlink.nonzero()[0]
             while rows.size:
                 rows = self._downlink_wave(rows, ctx)
         # Waves: first every node sends what it already holds (a relay's queue is served in
         # order, so data waiting at a relay goes before data arriving during the interval); then
         # what arrived moves on over links with budget left, and so on. Under load a wave or two
         # settles the interval; a lone message crosses one hop per wave.
-        rows = np.arange(self._id.size)
+        rows = np.arange(self._chunks.shape[1])
         while rows.size:
-            if rows.size == 1 and self._dst[rows[0]] == self.base:
+            if rows.size == 1 and self._chunks[_DST, rows[0]] == self.base:
                 # one chunk left in motion: nothing competes with it any more, so follow it
                 # hop by hop in Python rather than one numpy wave per hop (same rules)
                 self._lone_uplink(int(rows[0]), ctx)
@@ -599,8 +605,8 @@ class Transport:
     def _lone_uplink(self, r: int, ctx: _StepContext) -> None:
         """`_uplink_wave` for a single uplink chunk, repeated until it stops."""
         while True:
-            v = int(self._holder[r])
-            b = int(self._bytes[r])
+            v = int(self._chunks[_HOLDER, r])
+            b = int(self._chunks[_BYTES, r])
             if ctx.depth[v] < 1 or b <= 0:
                 return
             send = min(b, int(ctx.budget[v]))
@@ -614,55 +620,51 @@ class Transport:
             ctx.free[v] += send
             if final:
                 self._record(np.array([r]), np.array([send]), ctx.t_end)
-                self._bytes[r] -= send
+                self._chunks[_BYTES, r] -= send
                 return
             ctx.free[nxt] -= send
             if send == b:
-                self._holder[r] = nxt
+                self._chunks[_HOLDER, r] = nxt
             else:
-                self._bytes[r] -= send
-                self._append(
-                    self._id[r : r + 1],
-                    self._src[r : r + 1],
-                    self._dst[r : r + 1],
-                    np.array([nxt]),
-                    np.array([send]),
-                    self._created[r : r + 1],
-                )
-                r = self._id.size - 1
+                self._split(np.array([r]), np.array([nxt]), np.array([send]))
+                r = self._chunks.shape[1] - 1
 
     def _on_path_to_dst(self, rows: np.ndarray, ctx: _StepContext) -> np.ndarray:
         """For downlink rows: is the holder an ancestor of the destination?"""
-        dst = self._dst[rows]
+        dst = self._chunks[_DST][rows]
+        holder = self._chunks[_HOLDER][rows]
         dd = ctx.depth[dst]
-        hd = ctx.depth[self._holder[rows]]
+        hd = ctx.depth[holder]
         ok = (dd > hd) & (hd >= 0)
         out = np.zeros(rows.size, bool)
-        if ok.any():
+        if np.count_nonzero(ok):
             anc = _ancestors(ctx.lift, dst[ok], dd[ok] - hd[ok])
-            out[ok] = anc == self._holder[rows[ok]]
+            out[ok] = anc == holder[ok]
         return out
 
     def _downlink_wave(self, rows: np.ndarray, ctx: _StepContext) -> np.ndarray:
         rows = rows[self._on_path_to_dst(rows, ctx)]
         if rows.size == 0:
             return rows
-        dst = self._dst[rows]
-        nxt = _ancestors(ctx.lift, dst, ctx.depth[dst] - ctx.depth[self._holder[rows]] - 1)
+        dst = self._chunks[_DST][rows]
+        hops_left = ctx.depth[dst] - ctx.depth[self._chunks[_HOLDER][rows]] - 1
+        nxt = _ancestors(ctx.lift, dst, hops_left)
         return self._move(rows, nxt, nxt, ctx, from_link=False)
 
     def _uplink_wave(self, rows: np.ndarray, ctx: _StepContext) -> np.ndarray:
-        holder = self._holder[rows]
-        # only links with budget left can move anything
-        up = (ctx.depth[holder] >= 1) & (ctx.budget[holder] > 0)
-        dst = self._dst[rows]
-        down = dst != self.base
-        if down.any():
-            # downlink data off its destination's branch climbs until it is on it; data for an
-            # unreachable destination waits where it is
-            dr = rows[down]
-            up[down] &= (ctx.depth[dst[down]] >= 0) & ~self._on_path_to_dst(dr, ctx)
-        sel = np.flatnonzero(up)
+        holder = self._chunks[_HOLDER][rows]
+        # only links with budget left can move anything (only a tree link, from a node at
+        # depth >= 1 to its parent, has any)
+        up = ctx.budget[holder] > 0
+        if ctx.downlink:
+            dst = self._chunks[_DST][rows]
+            down = dst != self.base
+            if np.count_nonzero(down):
+                # downlink data off its destination's branch climbs until it is on it; data for
+                # an unreachable destination waits where it is
+                dr = rows[down]
+                up[down] &= (ctx.depth[dst[down]] >= 0) & ~self._on_path_to_dst(dr, ctx)
+        sel = up.nonzero()[0]
         if sel.size == 0:
             return sel
         holder = holder[sel]
@@ -683,23 +685,24 @@ class Transport:
         destination) and may move on.
         """
         budget, free = ctx.budget, ctx.free
-        order = np.lexsort((self._id[rows], self._created[rows], link))
+        c, created = self._chunks, self._created
+        order = np.lexsort((c[_ID][rows], created[rows], link))
         rows, nxt, link = rows[order], nxt[order], link[order]
-        final = nxt == self._dst[rows]
-        b = self._bytes[rows]
+        final = nxt == c[_DST][rows]
+        b = c[_BYTES][rows]
         send = _fifo_fill(link, b, budget[link])
         # A receiver can be offered more than it can hold only if the whole offer exceeds the
         # smallest free buffer: the exact per-receiver test runs only then.
-        if int(send.sum()) > int(free.min()):
+        if int(np.add.reduce(send)) > int(np.minimum.reduce(free)):
             into_buffer = ~final & (send > 0)
             want = np.bincount(nxt[into_buffer], weights=send[into_buffer], minlength=self.n_nodes)
             if (want > free).any():
                 # receivers too full for all that is offered: oldest first per receiver
-                sub = np.flatnonzero(into_buffer)
-                o2 = sub[np.lexsort((self._id[rows[sub]], self._created[rows[sub]], nxt[sub]))]
+                sub = into_buffer.nonzero()[0]
+                o2 = sub[np.lexsort((c[_ID][rows[sub]], created[rows[sub]], nxt[sub]))]
                 send[o2] = _fifo_fill(nxt[o2], send[o2], free[nxt[o2]])
         moved = send > 0
-        if not moved.any():
+        if not np.count_nonzero(moved):
             return np.zeros(0, np.int64)
         n = self.n_nodes
         spent = np.bincount(link, weights=send, minlength=n).astype(np.int64)
@@ -709,25 +712,21 @@ class Transport:
         if from_link:
             free += spent
         else:
-            free += np.bincount(self._holder[rows], weights=send, minlength=n).astype(np.int64)
+            free += np.bincount(c[_HOLDER][rows], weights=send, minlength=n).astype(np.int64)
         delivered = final & moved
-        if delivered.any():
+        if np.count_nonzero(delivered):
             rd, sd = rows[delivered], send[delivered]
             self._record(rd, sd, ctx.t_end)
-            self._bytes[rd] -= sd
-        recv = ~final & moved
+            c[_BYTES][rd] -= sd
+        recv = moved ^ delivered  # moved into a relay's buffer
         whole = recv & (send == b)
         arrived = rows[whole]
-        self._holder[arrived] = nxt[whole]
+        c[_HOLDER][arrived] = nxt[whole]
         part = recv ^ whole  # the rest of what was received: send < b (send never exceeds b)
-        if part.any():
-            pr = rows[part]
-            self._bytes[pr] -= send[part]
-            first_new = self._id.size
-            self._append(
-                self._id[pr], self._src[pr], self._dst[pr], nxt[part], send[part], self._created[pr]
-            )
-            arrived = np.concatenate([arrived, np.arange(first_new, self._id.size)])
+        if np.count_nonzero(part):
+            first_new = c.shape[1]
+            self._split(rows[part], nxt[part], send[part])
+            arrived = np.concatenate([arrived, np.arange(first_new, self._chunks.shape[1])])
         return arrived
 
     def _compact(self) -> None:
@@ -736,22 +735,23 @@ class Transport:
         After a merge the chunks are in (message, holder) order, as `np.unique` would leave
         them; this does its work (a stable sort of the keys) without its overheads.
         """
-        keep = self._bytes > 0
-        if not keep.all():
+        keep = self._chunks[_BYTES] > 0
+        if np.count_nonzero(keep) < keep.size:
             self._keep(keep)
-        if self._id.size < 2:
+        c = self._chunks
+        if c.shape[1] < 2:
             return
-        key = self._id * self.n_nodes + self._holder
+        key = c[_ID] * self.n_nodes + c[_HOLDER]
         order = np.argsort(key, kind="stable")
         key = key[order]
         first = np.empty(key.size, bool)
         first[0] = True
         np.not_equal(key[1:], key[:-1], out=first[1:])
-        if first.all():
+        if np.count_nonzero(first) == first.size:
             return
-        total = np.bincount(np.cumsum(first) - 1, weights=self._bytes[order]).astype(np.int64)
+        total = np.bincount(np.cumsum(first) - 1, weights=c[_BYTES][order]).astype(np.int64)
         self._keep(order[first])
-        self._bytes = total
+        self._chunks[_BYTES] = total
 
 
 def _tree_budgets(links: Links, parent: np.ndarray, dt_s: float) -> np.ndarray:
