@@ -733,7 +733,10 @@ class Transport:
         """Drop empty chunks and merge chunks of one message at one node.
 
         After a merge the chunks are in (message, holder) order, as `np.unique` would leave
-        them; this does its work (a stable sort of the keys) without its overheads.
+        them; this does its work (a sort of the keys) without its overheads. The chunks that
+        share a key differ in their bytes alone (a message's chunks share its id, source,
+        destination and creation time), so the order among them, which an unstable sort may
+        change, makes no difference.
         """
         keep = self._chunks[_BYTES] > 0
         if np.count_nonzero(keep) < keep.size:
@@ -742,15 +745,16 @@ class Transport:
         if c.shape[1] < 2:
             return
         key = c[_ID] * self.n_nodes + c[_HOLDER]
-        order = np.argsort(key, kind="stable")
+        order = np.argsort(key)
         key = key[order]
         first = np.empty(key.size, bool)
         first[0] = True
         np.not_equal(key[1:], key[:-1], out=first[1:])
-        if np.count_nonzero(first) == first.size:
+        starts = first.nonzero()[0]
+        if starts.size == key.size:
             return
-        total = np.bincount(np.cumsum(first) - 1, weights=c[_BYTES][order]).astype(np.int64)
-        self._keep(order[first])
+        total = np.add.reduceat(c[_BYTES][order], starts)
+        self._keep(order[starts])
         self._chunks[_BYTES] = total
 
 
