@@ -87,7 +87,8 @@ def _check_positions(positions_m: np.ndarray) -> np.ndarray:
     pos = np.asarray(positions_m, dtype=np.float64)
     if pos.ndim != 2 or pos.shape[1] != 3:
         raise ConfigError("radio.positions_m", getattr(pos, "shape", pos), "must have shape (N, 3)")
-    if not np.all(np.isfinite(pos)):
+    # np.count_nonzero: a direct C call (np.all's Python wrapper costs more than the test)
+    if np.count_nonzero(np.isfinite(pos)) < pos.size:
         raise ConfigError("radio.positions_m", "non-finite", "all coordinates must be finite")
     return pos
 
@@ -114,12 +115,13 @@ def _pair_keys(pos: np.ndarray, max_range_m: float, alive: np.ndarray | None) ->
     idx = None  # None: every node takes part, a tree index is a node index
     if alive is not None:
         alive = np.asarray(alive, dtype=bool)
-        if not (alive.shape == (n,) and alive.all()):
+        if not (alive.shape == (n,) and np.count_nonzero(alive) == n):
             idx = np.flatnonzero(alive)
     sub = pos if idx is None else pos[idx]
     if sub.shape[0] < 2:
         return np.zeros(0, np.int64)
-    pairs = cKDTree(sub).query_pairs(max_range_m, output_type="ndarray").astype(np.int64)
+    pairs = cKDTree(sub).query_pairs(max_range_m, output_type="ndarray")
+    pairs = pairs.astype(np.int64, copy=False)
     if pairs.size == 0:
         return np.zeros(0, np.int64)
     if idx is not None:
@@ -198,9 +200,9 @@ class LosCache:
         """`_measure` of the pairs (i, j) (keys i * n + j, sorted), reusing what is known."""
         pos = np.ascontiguousarray(pos, dtype=np.float64)
         at, known = self._lookup(pos, keys, i, j, cave)
-        if known.any():
+        if np.count_nonzero(known):
             dist, blocked = self._dist[at], self._blocked[at]
-            fresh = np.flatnonzero(~known)
+            fresh = (~known).nonzero()[0]
             if fresh.size:
                 dist[fresh], blocked[fresh] = _measure(pos, i[fresh], j[fresh], cave)
         else:
@@ -274,8 +276,8 @@ def disk_los(
     if found is None:
         return _empty_links(n)
     pairs, dist, blocked = found
-    if blocked.any():
-        keep = ~blocked
+    if np.count_nonzero(blocked):
+        keep = (~blocked).nonzero()[0]
         pairs, dist = pairs[keep], dist[keep]
     m = pairs.shape[0]
     return Links(
