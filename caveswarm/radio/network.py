@@ -40,6 +40,9 @@ def adjacency(links: Links, weight: str = "hops") -> csr_matrix:
     weight: "hops" (1 per link), "quality" (-ln(quality) + 1e-9: the shortest path is the most
     reliable one, fewest hops among ties) or "distance" (metres).
     """
+    n = links.n_nodes
+    if weight == "hops" and links.n_links <= _DIRECT_CSR_MAX_LINKS and n < _INT32_NODES:
+        return _unit_csr(links.pairs, n)  # a team's graph: no weight array needed
     if weight == "hops":
         w = np.ones(links.n_links)
     elif weight == "quality":
@@ -49,9 +52,6 @@ def adjacency(links: Links, weight: str = "hops") -> csr_matrix:
     else:
         raise ConfigError("radio.route_metric", weight, "must be 'hops', 'quality' or 'distance'")
     i, j = links.pairs[:, 0], links.pairs[:, 1]
-    n = links.n_nodes
-    if weight == "hops" and links.n_links <= _DIRECT_CSR_MAX_LINKS and n < _INT32_NODES:
-        return _unit_csr(links.pairs, n)
     rows, cols, data = np.concatenate([i, j]), np.concatenate([j, i]), np.concatenate([w, w])
     if links.n_links > _DIRECT_CSR_MAX_LINKS:
         return csr_matrix((data, (rows, cols)), shape=(n, n))
@@ -80,7 +80,7 @@ def _unit_csr(pairs: np.ndarray, n: int) -> csr_matrix:
     key = np.concatenate([i * n + j, j * n + i])
     key.sort()
     data = np.ones(key.size)
-    if key.size > 1 and (key[1:] == key[:-1]).any():
+    if key.size > 1 and np.count_nonzero(key[1:] == key[:-1]):
         # repeated entries (a pair listed twice, a self-link): scipy's conversion sums them
         return csr_matrix((data, (np.concatenate([i, j]), np.concatenate([j, i]))), shape=(n, n))
     # int32 indices, as scipy would narrow them to anyway (after scanning them for their range)
