@@ -376,7 +376,9 @@ def _geometry(start, target):
 def _fuel(fuel_kg, K, robot: SphereX) -> np.ndarray:
     if fuel_kg is None:
         return np.full(K, robot.propellant_kg)
-    f = np.broadcast_to(np.asarray(fuel_kg, dtype=float), (K,)).copy()
+    f = np.array(fuel_kg, dtype=float)  # a copy: never the caller's array
+    if f.shape != (K,):
+        f = np.broadcast_to(f, (K,)).copy()
     # NaN propagates through the extremes, so this also refuses NaN.
     if K and not (np.minimum.reduce(f) >= 0.0 and np.maximum.reduce(f) < np.inf):
         bad = ~((f >= 0.0) & (f < np.inf))  # negative, infinite or NaN
@@ -460,9 +462,10 @@ _RING_COS = np.cos(_RING_ANG)[:, None, None, None]
 _RING_SIN = np.sin(_RING_ANG)[:, None, None, None]
 _RING_UP = (np.sin(_RING_ANG) > 0.3)[None, :]
 _RING_DOWN = (np.sin(_RING_ANG) < -0.3)[None, :]
-# Cross product a x b by components: a[YZX] * b[ZXY] - a[ZXY] * b[YZX] (numpy's own formula).
-_YZX = np.array([1, 2, 0])
-_ZXY = np.array([2, 0, 1])
+# Cross product a x b by components: a[YZX] * b[ZXY] - a[ZXY] * b[YZX] (numpy's own formula),
+# both products from one gather of each operand: a[YZX ZXY] * b[ZXY YZX].
+_CROSS_A = np.array([1, 2, 0, 2, 0, 1])
+_CROSS_B = np.array([2, 0, 1, 1, 2, 0])
 # Left of a horizontal unit vector u: (-u_y, u_x, u_z = 0).
 _LEFT_PERM = np.array([1, 0, 2])
 _LEFT_SIGN = np.array([-1.0, 1.0, 1.0])
@@ -505,7 +508,8 @@ def _norm3(x: np.ndarray) -> np.ndarray:
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """a x b over the last axis (broadcasts): np.cross's own component formula
     (a_y b_z - a_z b_y, ...) without its per-call overhead."""
-    return a[..., _YZX] * b[..., _ZXY] - a[..., _ZXY] * b[..., _YZX]
+    prod = a[..., _CROSS_A] * b[..., _CROSS_B]
+    return prod[..., :3] - prod[..., 3:]
 
 
 def _any(x: np.ndarray, axis: int) -> np.ndarray:
@@ -521,6 +525,14 @@ def _all(x: np.ndarray, axis: int) -> np.ndarray:
 def _clip(x: np.ndarray, hi: float) -> np.ndarray:
     """``np.clip(x, 0, hi)`` for x >= +0 or NaN (the same there; it differs only at -0.0)."""
     return np.minimum(np.maximum(x, 0.0), hi)
+
+
+def _group_starts(hop: np.ndarray) -> np.ndarray:
+    """Bool (K,): which rows open a group of ``hop`` (ids in order, each group contiguous)."""
+    first = np.empty(len(hop), dtype=bool)
+    first[:1] = True
+    np.not_equal(hop[1:], hop[:-1], out=first[1:])
+    return first
 
 
 def _check_arcs(
@@ -548,7 +560,7 @@ def _check_arcs(
     hop = np.arange(K) if hop is None else hop
     pts, need = _arc_samples(start, target, u, vx, vz, t, g, r, cfg)
     # The end rays depend on the target only: cast them once per hop, from its first arc.
-    ends = target[np.concatenate([[True], hop[1:] != hop[:-1]])] if check_end else target[:0]
+    ends = target[_group_starts(hop)] if check_end else target[:0]
     # Segments: centre chords (K, n-1), ring chords (8, K, n-1), end rays (hops, 81).
     n_chord = K * (n - 1) * 9
     n_end = len(ends) * len(_END_RAYS)
@@ -602,14 +614,16 @@ def _clearance_slack(cave: CaveLike, sp, need, todo, hop):
         cand = (todo & ~won[hop]).nonzero()[0]
         if cand.size == 0:
             return slack, probed
-        first = cand[np.concatenate([[True], hop[cand[1:]] != hop[cand[:-1]]])]
+        first = cand[_group_starts(hop[cand])]
+        need_first = need[first]
         # Only whether the clearance reaches `need` matters: cap the search just beyond it.
-        cap = need[first].reshape(-1) + 0.05
+        cap = need_first.reshape(-1) + 0.05
         clear = np.asarray(cave.clearance(sp[first].reshape(-1, 3), upto=cap), dtype=float)
-        slack[first] = clear.reshape(first.size, -1) - need[first]
+        slack_first = clear.reshape(first.size, -1) - need_first
+        slack[first] = slack_first
         probed[first] = True
         todo[first] = False
-        won[hop[first[_all(slack[first] >= -1e-6, axis=1)]]] = True
+        won[hop[first[_all(slack_first >= -1e-6, axis=1)]]] = True
 
 
 def _arc_samples(start, target, u, vx, vz, t, g, r, cfg):
@@ -767,15 +781,16 @@ def plan_hops(
         rows = (pending & (n_live > done)).nonzero()[0]
         if rows.size == 0:
             break
-        n_left = n_live[rows] - done[rows]
+        done_rows = done[rows]
+        n_left = n_live[rows] - done_rows
         if first:
             w = np.minimum(width[rows], n_left)
         else:
             w = np.minimum(_stage_width(rows.size, int(np.maximum.reduce(n_left))), n_left)
-        col = done[rows, None] + np.arange(int(np.maximum.reduce(w)))
-        span = np.take_along_axis(order[rows], np.minimum(col, order.shape[1] - 1), axis=1)
-        pair = (col < (done[rows] + w)[:, None]).nonzero()  # (R, B): the next, cheapest first
-        pr, pc = rows[pair[0]], span[pair]
+        # (row, step) pairs: the next w candidates of each row, cheapest first.
+        pair = (np.arange(int(np.maximum.reduce(w))) < w[:, None]).nonzero()
+        pr = rows[pair[0]]
+        pc = order[pr, done_rows[pair[0]] + pair[1]]
         ok, ceil_fail, end_bad = _check_arcs(
             cave, start[pr], target[pr], u[pr], left[pr],
             cvx[pr, pc], cvz[pr, pc], ct[pr, pc], g, r, cfg, check_end=first, hop=pair[0],
@@ -785,14 +800,10 @@ def plan_hops(
             reason[bad_rows] = np.where(on_floor[bad_rows], _OFF_FLOOR, _BLOCKED)
             pending[bad_rows] = False
         any_tried[rows] = True
-        passed = np.zeros(span.shape, dtype=bool)
-        passed[pair] = ok
-        roof = np.zeros(span.shape, dtype=bool)
-        roof[pair] = ceil_fail
-        any_ceiling[rows] |= _any(roof, axis=1)
-        won = _any(passed, axis=1)
-        good = rows[won]
-        c = span[won, np.argmax(passed[won], axis=1)]  # the cheapest that passed
+        any_ceiling[pr[ceil_fail]] = True
+        hit = ok.nonzero()[0]
+        hit = hit[_group_starts(pair[0][hit])]  # the cheapest that passed, per hop
+        good, c = pr[hit], pc[hit]
         vx[good], vz[good] = cvx[good, c], cvz[good, c]
         tt[good], apex[good] = ct[good, c], capex[good, c]
         pending[good] = False
@@ -831,8 +842,9 @@ def _first_widths(start_z, ceil, cvz, ct, order, n_live, g, r, cfg: HopConfig):
     rise = cvz[:, :, None] * tau - (0.5 * g) * tau * tau
     room = ceil - (start_z + r + cfg.margin_m)[:, None]
     under = _all(rise <= room[:, None, :], axis=2)  # NaN arcs are never under
-    under = np.take_along_axis(under, order, axis=1) & (np.arange(order.shape[1]) < n_live[:, None])
-    return np.minimum(np.argmax(under, axis=1), _STAGE_CHECKS - 1) + 1
+    under = under[np.arange(len(order))[:, None], order]  # in the order of cost
+    under &= np.arange(order.shape[1]) < n_live[:, None]
+    return np.minimum(under.argmax(axis=1), _STAGE_CHECKS - 1) + 1
 
 
 def _stage_width(n_hops: int, n_left: int) -> int:
