@@ -271,7 +271,10 @@ class HopPlan:
     def packed(self) -> np.ndarray:
         """(K, 20) float64: the fields side by side, a row per hop (booleans and reasons are
         exact in float64); `HopPlan.unpacked` turns rows back into a plan."""
-        return np.column_stack([getattr(self, name) for name, _, _ in _PACKED])
+        rows = np.empty((len(self.start), 20))
+        for name, col, _ in _PACKED:  # (column_stack would first make every field 2-D)
+            rows[:, col] = getattr(self, name)
+        return rows
 
     @staticmethod
     def unpacked(rows: np.ndarray) -> HopPlan:
@@ -351,7 +354,7 @@ def _fill_plan(start, target, u, vx, vz, t, apex, reason, g, fuel_kg, robot, cfg
         dv_brake_mps=rows[6],
         dv_total_mps=rows[7],
         propellant_kg=rows[8],
-        hard_landing=np.where(bad, False, hard),
+        hard_landing=hard & geo_ok,
         reason=reason,
     )
 
@@ -366,7 +369,7 @@ def _geometry(start, target):
     """Offset d (K,3), horizontal range R (K,) and horizontal unit direction u (K,3)."""
     d = target - start
     R = np.hypot(d[:, 0], d[:, 1])
-    u = np.zeros_like(d)
+    u = np.zeros(d.shape)
     with np.errstate(divide="ignore", invalid="ignore"):
         # Vertical hop: any horizontal direction, the velocity has no x-y part.
         u[:, :2] = np.where((R > 0.0)[:, None], d[:, :2] / R[:, None], _FLAT_DIR)
@@ -576,9 +579,8 @@ def _check_arcs(
         reach = (r - cfg.contact_tol_m) * _END_RAYS
         np.add(ends[:, None, :], reach, out=seg_b[n_chord:].reshape(shape))
     blocked = np.asarray(cave.occluded(seg_a, seg_b))
-    ring_hit = blocked[K * (n - 1) : n_chord].reshape(8, K, n - 1)
-    chord_hit = blocked[: K * (n - 1)].reshape(K, n - 1) | _any(ring_hit, axis=0)
-    chord_bad = _any(chord_hit, axis=1)
+    chord_hit = blocked[:n_chord].reshape(9, K, n - 1)  # the centre chord, then its ring
+    chord_bad = _any(_any(chord_hit, axis=0), axis=1)
     if check_end:
         end_bad = _any(blocked[n_chord:].reshape(len(ends), -1), axis=1)[hop]
     else:
@@ -586,7 +588,7 @@ def _check_arcs(
 
     idx = _clearance_index(n, cfg.n_clearance)
     sp = pts[:, idx]
-    decided = ~chord_bad & ~end_bad  # chord-free arcs: the clearance decides
+    decided = ~(chord_bad | end_bad)  # chord-free arcs: the clearance decides
     if idx.size:
         slack, decided = _clearance_slack(cave, sp, need[:, idx], decided, hop)
         ok = decided & _all(slack >= -1e-6, axis=1)  # NaN counts as failure; 1 um for rounding
@@ -596,8 +598,7 @@ def _check_arcs(
     ceiling_fail = np.zeros(K, dtype=bool)
     rows = (~ok & decided).nonzero()[0]
     if rows.size:
-        ceiling_fail[rows] = _failed_at_roof(cave, ring_hit[:, rows], chord_hit[rows],
-                                             slack[rows], sp[rows])  # fmt: skip
+        ceiling_fail[rows] = _failed_at_roof(cave, chord_hit[:, rows], slack[rows], sp[rows])
     return ok, ceiling_fail, end_bad
 
 
@@ -673,11 +674,13 @@ def _chord_rays(ra, rb, pts, need, left):
         ring_out += p
 
 
-def _failed_at_roof(cave: CaveLike, ring_hit, chord_hit, slack, sp):
+def _failed_at_roof(cave: CaveLike, hits, slack, sp):
     """For failed arcs: is the first failure on rock above the robot? On the first chord hit:
     yes if only ring chords above the centre chord met rock (the obstacle is above the
     robot). With no chord hit, at the worst clearance sample: yes if nearer the roof than the
-    floor. ``ring_hit`` (8, R, n-1), ``chord_hit`` (R, n-1)."""
+    floor. ``hits`` (9, R, n-1): the centre chords' occlusion, then their rings'."""
+    ring_hit = hits[1:]
+    chord_hit = hits[0] | _any(ring_hit, axis=0)
     R = len(chord_hit)
     out = np.zeros(R, dtype=bool)
     has_hit = _any(chord_hit, axis=1)
@@ -766,16 +769,16 @@ def plan_hops(
         reason[off] = _OFF_FLOOR
 
     h_lo, h_min, h_hi, ceil = _apex_range(cave, start, d, left, r, cfg, reason)
-    free, (cvx, cvz, ct, capex), cost = _candidate_arcs(R, dz, h_lo, h_min, h_hi, g, cfg)
+    free, cand, cost = _candidate_arcs(R, dz, h_lo, h_min, h_hi, g, cfg)
     order = np.argsort(cost, axis=1, kind="stable")
 
-    vx, vz, tt, apex = np.full((4, K), np.nan)  # the chosen arcs
+    chosen = np.full((4, K), np.nan)  # vx, vz, t and apex of the chosen arcs
     pending = reason == _OK
     any_ceiling = np.zeros(K, dtype=bool)
     any_tried = np.zeros(K, dtype=bool)
     n_live = np.add.reduce(np.isfinite(cost), axis=1)  # admissible candidates sort first
     done = np.zeros(K, dtype=np.int64)  # candidates checked (and failed) per hop
-    width = _first_widths(start[:, 2], ceil, cvz, ct, order, n_live, g, r, cfg)
+    width = _first_widths(start[:, 2], ceil, cand[1], cand[2], order, n_live, g, r, cfg)
     first = True
     while True:
         rows = (pending & (n_live > done)).nonzero()[0]
@@ -791,9 +794,10 @@ def plan_hops(
         pair = (np.arange(int(np.maximum.reduce(w))) < w[:, None]).nonzero()
         pr = rows[pair[0]]
         pc = order[pr, done_rows[pair[0]] + pair[1]]
+        arc_vx, arc_vz, arc_t = cand[:3, pr, pc]
         ok, ceil_fail, end_bad = _check_arcs(
             cave, start[pr], target[pr], u[pr], left[pr],
-            cvx[pr, pc], cvz[pr, pc], ct[pr, pc], g, r, cfg, check_end=first, hop=pair[0],
+            arc_vx, arc_vz, arc_t, g, r, cfg, check_end=first, hop=pair[0],
         )  # fmt: skip
         if end_bad.any():  # only in the first stage
             bad_rows = pr[end_bad]
@@ -803,9 +807,8 @@ def plan_hops(
         any_ceiling[pr[ceil_fail]] = True
         hit = ok.nonzero()[0]
         hit = hit[_group_starts(pair[0][hit])]  # the cheapest that passed, per hop
-        good, c = pr[hit], pc[hit]
-        vx[good], vz[good] = cvx[good, c], cvz[good, c]
-        tt[good], apex[good] = ct[good, c], capex[good, c]
+        good = pr[hit]
+        chosen[:, good] = cand[:, good, pc[hit]]
         pending[good] = False
         done[rows] += w
         first = False
@@ -821,7 +824,7 @@ def plan_hops(
             _SPEED,
             np.where(any_ceiling[rest] | ~any_tried[rest], _CEILING, _BLOCKED),
         )
-    return _fill_plan(start, target, u, vx, vz, tt, apex, reason, g, fuel, robot, cfg)
+    return _fill_plan(start, target, u, *chosen, reason, g, fuel, robot, cfg)
 
 
 # Candidate checks per stage of `plan_hops` after the first, shared out among the hops left.
@@ -874,7 +877,7 @@ def _apex_range(cave: CaveLike, start, d, left, r, cfg: HopConfig, reason):
     side = left[:, None, :2] * (r + cfg.margin_m) * _PLUS_MINUS  # (K, 2, 2): +side, -side
     lines = line[:, None] + side[:, :, None, :]  # (K, 2, m, 2)
     ceil = np.asarray(cave.ceiling_z(lines.reshape(-1, 2)), dtype=float).reshape(K, 2, m)
-    ceil = np.minimum.reduce(ceil, axis=1)
+    ceil = np.minimum(ceil[:, 0], ceil[:, 1])  # (NaN where either side leaves the cave)
     gone = np.isnan(ceil)
     reason[(reason == _OK) & _any(gone, axis=1)] = _BLOCKED
     ceil = np.where(gone, -np.inf, ceil) - cfg.ceiling_allowance_m
@@ -887,7 +890,8 @@ def _apex_range(cave: CaveLike, start, d, left, r, cfg: HopConfig, reason):
 
 def _candidate_arcs(R, dz, h_lo, h_min, h_hi, g, cfg: HopConfig):
     """Candidate arcs of K hops: the free optimum (vx, vz, apex) (K,), the candidates'
-    (vx, vz, t, apex) (K, C + 3) and their launch speed as a cost (inf: not admissible).
+    vx, vz, t and apex as one array (4, K, C + 3) and their launch speed as a cost (inf: not
+    admissible).
 
     Caps: the optimum under h_hi; just under the lowest ceiling (faceted arched roofs are a
     few cm closer to the apex than straight above it); a ladder down to the flattest arc;
@@ -909,12 +913,8 @@ def _candidate_arcs(R, dz, h_lo, h_min, h_hi, g, cfg: HopConfig):
     vx_c, vz_c, t_c = _capped_arc(Rc, dzc, caps, g)
     limited = apex_f[:, None] > caps
     limited[:, C:] = True
-    cand = (
-        np.where(limited, vx_c, vx_f[:, None]),
-        np.where(limited, vz_c, vz_f[:, None]),
-        np.where(limited, t_c, t_f[:, None]),
-        np.where(limited, np.maximum(caps, 0.0), apex_f[:, None]),
-    )
+    cand = np.where(limited, np.array([vx_c, vz_c, t_c, np.maximum(caps, 0.0)]),
+                    np.array([vx_f, vz_f, t_f, apex_f])[:, :, None])  # fmt: skip
     ok = _arc_feasible(Rc, dzc, caps, cand[2])
     ok[:, C:] &= (apex_f < h_hi)[:, None]
     v0 = np.hypot(cand[0], cand[1])
@@ -970,6 +970,8 @@ class HopOutcome:
     hard_landing: np.ndarray
 
 
+_DEFAULT_NOISE = HopNoise()  # frozen: one instance serves every call without noise given
+_SQRT3 = float(np.sqrt(3.0))  # the correction's error splits evenly over three axes
 _Z_HAT = np.array([0.0, 0.0, 1.0])
 _X_HAT = np.array([1.0, 0.0, 0.0])
 
@@ -1020,7 +1022,7 @@ def execute_hops(
     """
     robot = robot or SphereX()
     cfg = config or HopConfig()
-    noise = noise or HopNoise()
+    noise = noise or _DEFAULT_NOISE
     if not 0.0 < mcc_at_frac < 1.0:
         raise ConfigError("mcc_at_frac", mcc_at_frac, "must be between 0 and 1 (exclusive)")
     K = len(plan.start)
@@ -1044,7 +1046,7 @@ def execute_hops(
         dv_c = v_req - vc
         dv_mcc = _norm3(dv_c)
         sig = noise.mcc_frac * dv_mcc + noise.mcc_floor_mps
-        v_new = v_req + mcc_noise[:, :3] * (sig / np.sqrt(3.0))[:, None]
+        v_new = v_req + mcc_noise[:, :3] * (sig / _SQRT3)[:, None]
         t2 = _land_on_plane(pc, v_new, z_t, g)
         land = pc + v_new * t2[:, None]
         land[:, 2] -= 0.5 * g * t2**2
