@@ -127,11 +127,15 @@ class Cave:
                 "centroids": cKDTree(centroid[idx_small]), "small": idx_small,
                 "r_small": float(radius[idx_small].max(initial=0.0)),
                 "big": np.flatnonzero(~small), "c_big": centroid[~small], "r_big": radius[~small],
+                # (3, B): a gather of some big faces' centroids gives contiguous coordinates.
+                "c_big_t": np.ascontiguousarray(centroid[~small].T),
                 # The big faces by centroid x, for the window that `_near_big_faces` cuts.
                 "big_by_x": np.argsort(centroid[~small, 0], kind="stable"),
                 "big_x": np.sort(centroid[~small, 0]),
                 "r_big_max": float(radius[~small].max(initial=0.0)),
-                "normal": normal, "offset": np.einsum("ij,ij->i", normal, tri[:, 0])}
+                "normal": normal, "offset": np.einsum("ij,ij->i", normal, tri[:, 0]),
+                # mesh.triangles re-validates trimesh's cache (tens of µs) on every access.
+                "triangles": tri}
 
     @cached_property
     def centerline(self) -> nx.Graph:
@@ -220,15 +224,44 @@ class Cave:
                 np.concatenate([p.tangent for p in self.passages]),
                 np.concatenate([p.normal for p in self.passages]))
 
+    @cached_property
+    def _sample_xy(self) -> tuple[np.ndarray, np.ndarray]:
+        """Contiguous plan x and y (S,) of the passage samples, for `_nearest_sample`."""
+        spts = self._samples[0]
+        return np.ascontiguousarray(spts[:, 0]), np.ascontiguousarray(spts[:, 1])
+
+    def _nearest_sample(self, xy: np.ndarray) -> np.ndarray:
+        """Index (N,) into `_samples` of the sample nearest in plan to each point of xy (N,2).
+
+        The same as the KD-tree's answer: for a single point (the usual query) a scan of all
+        samples, whose wrapper costs a fraction of a tree query's. The squared distances are
+        the tree's own, (x - X)^2 + (y - Y)^2 in that order; a tie for the nearest (the tree
+        would pick by its own order) or a non-finite distance goes to the tree after all.
+        """
+        tree = self._samples[3]
+        if len(xy) != 1:
+            return tree.query(xy)[1]
+        x, y = self._sample_xy
+        d2 = x - xy[0, 0]
+        d2 *= d2
+        dy = y - xy[0, 1]
+        dy *= dy
+        d2 += dy
+        k = d2.argmin()
+        if np.count_nonzero(d2 == d2[k]) != 1:  # a tie, or NaN (no match) or inf everywhere
+            return tree.query(xy)[1]
+        return np.array([k])
+
     def locate(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Nearest passage, station (m) along it and signed lateral offset (m, left positive)."""
         pts = np.asarray(points, np.float64).reshape(-1, 3)
-        spts, pid, _, tree = self._samples
+        spts, pid, _, _ = self._samples
         station_m, tangent, normal = self._sample_frames
-        _, k = tree.query(pts[:, :2])
-        rel = pts - spts[k]
-        station = station_m[k] + np.einsum("ij,ij->i", rel, tangent[k])
-        offset = np.einsum("ij,ij->i", rel, normal[k])
+        k = self._nearest_sample(pts[:, :2])
+        # (take: a row gather several times cheaper than fancy indexing for few rows)
+        rel = pts - spts.take(k, axis=0)
+        station = station_m[k] + np.einsum("ij,ij->i", rel, tangent.take(k, axis=0))
+        offset = np.einsum("ij,ij->i", rel, normal.take(k, axis=0))
         return station, offset, pid[k]
 
     def _vertical(self, xy: np.ndarray, sign: float) -> np.ndarray:
@@ -237,8 +270,8 @@ class Cave:
         or the ray escapes. The `contains` ray and the vertical one go in a single cast."""
         xy = np.asarray(xy, np.float64).reshape(-1, 2)
         n = len(xy)
-        spts, _, _, tree = self._samples
-        _, k = tree.query(xy)
+        spts = self._samples[0]
+        k = self._nearest_sample(xy)
         origin = np.concatenate([xy, spts[k, 2:3]], axis=1)
         dirs = np.empty((2 * n, 3))
         dirs[:n] = _UP
@@ -313,14 +346,16 @@ class Cave:
             # No face is nearer than its plane: a face whose plane lies beyond `reach` cannot
             # change the answer. The slack (1e-9 m, relative far from the origin) covers the
             # rounding of both distances, so dropping it leaves the result bitwise the same.
-            plane = np.abs(np.einsum("ij,ij->i", s["normal"][cand], p[owner]) - s["offset"][cand])
+            # (take: row gathers several times cheaper than fancy indexing)
+            plane = np.abs(np.einsum("ij,ij->i", s["normal"].take(cand, axis=0),
+                                     p.take(owner, axis=0)) - s["offset"][cand])
             a = np.abs(p)  # (its max over rows is exact whichever way it is taken)
             slack = 1e-9 * (1.0 + np.maximum(np.maximum(a[:, 0], a[:, 1]), a[:, 2]))
             keep = plane <= (reach + slack)[owner]
             owner, cand = owner[keep], cand[keep]
         if owner.size:  # (else no face lies within reach: the cap is the answer)
-            tri = self.mesh.triangles[cand]
-            np.minimum.at(best, owner, _point_triangle_dist2(p[owner], tri))
+            tri = s["triangles"].take(cand, axis=0)
+            np.minimum.at(best, owner, _point_triangle_dist2(p.take(owner, axis=0), tri))
         return np.sqrt(best)
 
     def _near_big_faces(self, p: np.ndarray, bound: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -342,7 +377,7 @@ class Cave:
         if lo >= hi:  # (NaN limits give an empty window too)
             return np.zeros(0, np.int64), np.zeros(0, np.int64)
         j = np.sort(s["big_by_x"][lo:hi])
-        c = s["c_big"][j].T
+        c = s["c_big_t"].take(j, axis=1)
         dx, dy, dz = p[:, 0:1] - c[0], p[:, 1:2] - c[1], p[:, 2:3] - c[2]
         # = np.linalg.norm(p[:, None] - c_big, axis=2) - r_big: the same sum ((x + y) + z,
         # the order np.add.reduce takes over an axis of 3), faster over separate coordinates.
@@ -360,7 +395,8 @@ class Cave:
         pos = np.arange(owner.size) - np.repeat(np.cumsum(n) - n, n)
         faces = s["inc"][np.repeat(lo, n) + pos]
         best = np.full(len(p), np.inf)
-        np.minimum.at(best, owner, _point_triangle_dist2(p[owner], self.mesh.triangles[faces]))
+        tri = s["triangles"].take(faces, axis=0)
+        np.minimum.at(best, owner, _point_triangle_dist2(p.take(owner, axis=0), tri))
         return np.sqrt(best)
 
     def occluded(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:

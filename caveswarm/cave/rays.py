@@ -140,7 +140,8 @@ class RayCaster:
                 out[:] = self._occluded_live(a, d, length)
         elif live.any():
             idx = np.flatnonzero(live)
-            out[idx] = self._occluded_live(a[idx], d[idx], length[idx])
+            # (take: a row gather several times cheaper than fancy indexing)
+            out[idx] = self._occluded_live(a.take(idx, axis=0), d.take(idx, axis=0), length[idx])
         return out
 
     def _occluded_live(self, a: np.ndarray, d: np.ndarray, length: np.ndarray) -> np.ndarray:
