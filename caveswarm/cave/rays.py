@@ -146,16 +146,20 @@ class RayCaster:
 
     def _occluded_live(self, a: np.ndarray, d: np.ndarray, length: np.ndarray) -> np.ndarray:
         """`occluded` for segments longer than 2 EPS_M, given a, b - a and its length."""
-        u = d / length[:, None]
+        # Directions and origins as (3, N) rows, handed to embree as (N, 3) views (it reads
+        # any strides): numpy broadcasts the length along rows and the shift down columns
+        # without the buffered copies that the (N, 1) and (3,) operands of (N, 3) arrays take.
+        u = np.empty((3, len(length)))
+        np.divide(d.T, length, out=u)
         far = length - 2.0 * EPS_M
         if self.backend != "embree":
-            return np.isfinite(self._first_hit_trimesh(a + EPS_M * u, u, far)[0])
+            return np.isfinite(self._first_hit_trimesh(a + EPS_M * u.T, u.T, far)[0])
         # (a + EPS_M u) - shift, in one buffer (addition commutes exactly).
         o = EPS_M * u
-        o += a
-        o -= self._shift
-        o32 = o.astype(np.float32)
-        u32 = u.astype(np.float32)
+        o += a.T
+        o -= self._shift[:, None]
+        o32 = o.astype(np.float32).T
+        u32 = u.astype(np.float32).T
         far32 = far.astype(np.float32)
         if len(o) <= _CHUNK:
             return self._scene.run(o32, u32, dists=far32, query="OCCLUDED") != -1
