@@ -134,11 +134,11 @@ class RayCaster:
         x, y, z = d.T
         length = np.sqrt(x * x + y * y + z * z)
         live = length > 2.0 * EPS_M
-        out = np.zeros(a.shape[0], dtype=bool)
-        if live.all():  # the usual case: no gathers (and an empty input ends here too)
-            if a.shape[0]:
-                out[:] = self._occluded_live(a, d, length)
-        elif live.any():
+        n_live = np.count_nonzero(live)  # (one pass, for both tests below)
+        if n_live == len(live):  # the usual case: no gathers, no output to fill
+            return self._occluded_live(a, d, length) if n_live else np.zeros(0, dtype=bool)
+        out = np.zeros(len(live), dtype=bool)
+        if n_live:
             idx = np.flatnonzero(live)
             # (take: a row gather several times cheaper than fancy indexing)
             out[idx] = self._occluded_live(a.take(idx, axis=0), d.take(idx, axis=0), length[idx])
