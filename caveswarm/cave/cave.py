@@ -33,6 +33,12 @@ _UP /= np.linalg.norm(_UP)
 GRAPH_STEP_M = 5.0
 # Points per block of a `clearance` query: bounds the temporaries of the big-face test.
 _CLEARANCE_BLOCK = 4096
+# The plan grid of nearest-sample candidates: cell size (m), how far it reaches beyond the
+# samples (m, per axis; points further out go to the KD-tree), and the batch size from
+# which a lookup in it beats the tree's wrapper.
+_GRID_CELL_M = 1.0
+_GRID_REACH_M = 4.0
+_GRID_MIN_POINTS = 16
 
 
 @dataclass(eq=False)
@@ -230,27 +236,88 @@ class Cave:
         spts = self._samples[0]
         return np.ascontiguousarray(spts[:, 0]), np.ascontiguousarray(spts[:, 1])
 
+    @cached_property
+    def _sample_grid(self) -> dict[str, np.ndarray]:
+        """Plan grid for `_nearest_sample`: square cells of _GRID_CELL_M, covering every
+        cell within _GRID_REACH_M (in cells, per axis) of a passage sample.
+
+        Each covered cell lists every sample that can be the nearest to a point of it: if
+        the cell's centre c (half-diagonal r) has its nearest sample at distance d, any point
+        q of the cell has one within d + r, so its nearest lies within d + 2 r of c (the
+        1e-6 m margin dwarfs rounding). Lists are padded to one width with the index S,
+        whose coordinates are infinite, so a lookup is one gather.
+        Keys: sorted cell numbers (ix * ny + iy); x, y: sample coordinates plus the pad.
+        """
+        spts, _, _, tree = self._samples
+        xy = spts[:, :2]
+        h = _GRID_CELL_M
+        k = int(np.ceil(_GRID_REACH_M / h))
+        origin = xy.min(axis=0) - (k + 1) * h
+        ny = int((xy[:, 1].max() - origin[1]) // h) + k + 2
+        cell = ((xy - origin) // h).astype(np.int64)
+        step = np.arange(-k, k + 1)
+        near_x = (cell[:, 0, None] + step).repeat(len(step), axis=1)
+        near_y = np.tile(cell[:, 1, None] + step, len(step))
+        keys = np.unique(near_x * ny + near_y)
+        centre = origin + h * (np.stack([keys // ny, keys % ny], axis=1) + 0.5)
+        d, _ = tree.query(centre)
+        lists = tree.query_ball_point(centre, d + h * np.sqrt(2.0) + 1e-6)
+        counts = np.fromiter(map(len, lists), np.int64, len(lists))
+        cand = np.full((len(keys), counts.max()), len(xy), dtype=np.intp)
+        cand[np.arange(counts.max()) < counts[:, None]] = np.fromiter(
+            itertools.chain.from_iterable(lists), np.intp, counts.sum())
+        return {"origin": origin, "shape": np.array([keys[-1] // ny + 1, ny]), "ny": ny,
+                "keys": keys, "cand": cand, "x": np.append(xy[:, 0], np.inf),
+                "y": np.append(xy[:, 1], np.inf)}
+
     def _nearest_sample(self, xy: np.ndarray) -> np.ndarray:
         """Index (N,) into `_samples` of the sample nearest in plan to each point of xy (N,2).
 
-        The same as the KD-tree's answer: for a single point (the usual query) a scan of all
-        samples, whose wrapper costs a fraction of a tree query's. The squared distances are
-        the tree's own, (x - X)^2 + (y - Y)^2 in that order; a tie for the nearest (the tree
-        would pick by its own order) or a non-finite distance goes to the tree after all.
+        The same as the KD-tree's answer, whose wrapper alone costs more than a scan of all
+        samples for one point, and per point more than a `_sample_grid` lookup for many.
+        Both use the tree's own squared distances, (x - X)^2 + (y - Y)^2 in that order, and
+        leave ties for the nearest (the tree picks by its own order) and non-finite
+        distances to the tree.
         """
-        tree = self._samples[3]
-        if len(xy) != 1:
-            return tree.query(xy)[1]
-        x, y = self._sample_xy
-        d2 = x - xy[0, 0]
+        if len(xy) == 1:
+            x, y = self._sample_xy
+            d2 = x - xy[0, 0]
+            d2 *= d2
+            dy = y - xy[0, 1]
+            dy *= dy
+            d2 += dy
+            k = d2.argmin()
+            if np.count_nonzero(d2 == d2[k]) == 1:  # (else a tie, NaN or inf everywhere)
+                return np.array([k])
+        elif len(xy) >= _GRID_MIN_POINTS:
+            k = self._nearest_in_grid(xy)
+            if k is not None:
+                return k
+        return self._samples[3].query(xy)[1]
+
+    def _nearest_in_grid(self, xy: np.ndarray) -> np.ndarray | None:
+        """`_nearest_sample` by the candidates of each point's `_sample_grid` cell; None if a
+        point is off the grid (or not finite) or tied between samples."""
+        g = self._sample_grid
+        f = (xy - g["origin"]) / _GRID_CELL_M
+        if not ((f >= 0.0) & (f < g["shape"])).all():
+            return None
+        c = f.astype(np.int64)  # (floor: f >= 0)
+        key = c[:, 0] * g["ny"] + c[:, 1]
+        pos = np.minimum(np.searchsorted(g["keys"], key), len(g["keys"]) - 1)
+        if not (g["keys"][pos] == key).all():
+            return None
+        cand = g["cand"].take(pos, axis=0)
+        d2 = g["x"].take(cand) - xy[:, 0:1]
         d2 *= d2
-        dy = y - xy[0, 1]
+        dy = g["y"].take(cand) - xy[:, 1:2]
         dy *= dy
         d2 += dy
-        k = d2.argmin()
-        if np.count_nonzero(d2 == d2[k]) != 1:  # a tie, or NaN (no match) or inf everywhere
-            return tree.query(xy)[1]
-        return np.array([k])
+        row = np.arange(len(xy))
+        j = d2.argmin(axis=1)
+        if np.count_nonzero(d2 == d2[row, j][:, None]) != len(xy):  # a tie
+            return None
+        return cand[row, j]
 
     def locate(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Nearest passage, station (m) along it and signed lateral offset (m, left positive)."""

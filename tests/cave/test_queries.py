@@ -133,3 +133,31 @@ def test_faces_up_table_matches_the_per_face_sign(rich_cave):
     face = np.array([-1, 0, len(up) - 2, -1])
     np.testing.assert_array_equal(rich_cave._seen_from_inside(face),
                                   [False, up[0], up[-2], False])
+
+
+def test_nearest_sample_is_the_kd_trees_answer(rich_cave):
+    """`_nearest_sample` (a scan for one point, a grid lookup for many) gives the tree's
+    index: near and far from the passages, on samples, at ties between two samples (the
+    midpoints) and on cell corners, for every batch size; non-finite points still raise."""
+    spts, _, _, tree = rich_cave._samples
+    xy = spts[:, :2]
+    rng = np.random.default_rng(11)
+    i = rng.integers(0, len(xy) - 1, 300)
+    q = np.concatenate([
+        xy[rng.integers(0, len(xy), 600)] + rng.normal(0.0, 2.0, (600, 2)),
+        rng.uniform(xy.min(axis=0) - 10.0, xy.max(axis=0) + 10.0, (300, 2)),
+        xy[rng.integers(0, len(xy), 100)],
+        0.5 * (xy[i] + xy[i + 1]),
+        np.round(xy[rng.integers(0, len(xy), 200)] + rng.normal(0.0, 2.0, (200, 2))),
+    ])
+    ref = tree.query(q)[1]
+    for n in (1, 5, 16, 40, 300):
+        for lo in range(0, len(q) - n + 1, max(n, 97)):
+            np.testing.assert_array_equal(rich_cave._nearest_sample(q[lo:lo + n]),
+                                          ref[lo:lo + n])
+    assert rich_cave._nearest_sample(np.zeros((0, 2))).shape == (0,)
+    for n in (1, 20):
+        bad = q[:n].copy()
+        bad[-1, 0] = np.nan
+        with pytest.raises(ValueError, match="must be finite"):
+            rich_cave._nearest_sample(bad)
