@@ -161,10 +161,11 @@ class RayCaster:
         o32 = o.astype(np.float32).T
         u32 = u.astype(np.float32).T
         far32 = far.astype(np.float32)
-        if len(o) <= _CHUNK:
+        n = len(length)  # (o is (3, n))
+        if n <= _CHUNK:
             return self._scene.run(o32, u32, dists=far32, query="OCCLUDED") != -1
-        out = np.empty(len(o), dtype=bool)
-        for sl in _chunks(len(o)):
+        out = np.empty(n, dtype=bool)
+        for sl in _chunks(n):
             out[sl] = self._scene.run(o32[sl], u32[sl], dists=far32[sl], query="OCCLUDED") != -1
         return out
 

@@ -38,3 +38,35 @@ def test_fallback_warns_and_agrees_with_embree(small_cave):
     both = np.isfinite(dist_slow) & np.isfinite(dist_fast)
     assert (np.isfinite(dist_slow) == np.isfinite(dist_fast)).mean() > 0.99
     np.testing.assert_allclose(dist_slow[both], dist_fast[both], atol=1e-3)
+
+
+def test_chunked_casts_give_the_single_casts_answers(small_cave, monkeypatch):
+    """Batches beyond the chunk size are cast chunk by chunk, with the same answers as one
+    cast (the chunks bound embree's temporaries, nothing else)."""
+    import caveswarm.cave.rays as rays
+
+    rng = np.random.default_rng(1)
+    pts = np.concatenate([p.points for p in small_cave.passages])
+    a = pts[rng.integers(0, len(pts), 50)] + rng.normal(0, 0.8, (50, 3))
+    b = pts[rng.integers(0, len(pts), 50)] + rng.normal(0, 0.8, (50, 3))
+    d = rng.normal(size=(50, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    caster = small_cave.rays
+    whole = caster.occluded(a, b), *caster.first_hit(a, d)
+    assert whole[0].any() and not whole[0].all()
+    sizes = []
+
+    class Spy:  # the scene, recording the size of each cast
+        def __init__(self, scene):
+            self.scene = scene
+
+        def run(self, origins, *args, **kw):
+            sizes.append(len(origins))
+            return self.scene.run(origins, *args, **kw)
+
+    monkeypatch.setattr(rays, "_CHUNK", 7)
+    monkeypatch.setattr(caster, "_scene", Spy(caster._scene))
+    chunked = caster.occluded(a, b), *caster.first_hit(a, d)
+    assert max(sizes) == 7 and sum(sizes) == 2 * 50
+    for got, want in zip(chunked, whole, strict=True):
+        assert got.shape == want.shape and np.array_equal(got, want)
