@@ -982,7 +982,10 @@ def _perturb(v: np.ndarray, n: np.ndarray, frac: float, angle: float, floor: flo
     speed = _norm3(v)
     # Two unit vectors perpendicular to v (any basis; pointing error is isotropic about v).
     moving = speed > 0
-    vhat = np.where(moving[:, None], v / np.where(moving, speed, 1.0)[:, None], _Z_HAT)
+    if _all(moving, 0):  # the usual case (flown hops launch): no row to mask
+        vhat = v / speed[:, None]
+    else:
+        vhat = np.where(moving[:, None], v / np.where(moving, speed, 1.0)[:, None], _Z_HAT)
     helper = np.where(np.abs(vhat[:, 2:3]) < 0.9, _Z_HAT, _X_HAT)
     e1 = _cross(vhat, helper)
     e1 /= _norm3(e1)[:, None]
@@ -1028,8 +1031,13 @@ def execute_hops(
     K = len(plan.start)
     fuel = _fuel(fuel_kg, K, robot)
     ok = plan.feasible
-    v0p = np.where(ok[:, None], plan.v0_vec, 0.0)
-    tp = np.where(ok, plan.t_flight_s, 0.0)
+    # Flown hops are usually all feasible: then no row needs zeroing here or NaN-ing below.
+    all_ok = bool(_all(ok, 0))
+    if all_ok:
+        v0p, tp = plan.v0_vec, plan.t_flight_s
+    else:
+        v0p = np.where(ok[:, None], plan.v0_vec, 0.0)
+        tp = np.where(ok, plan.t_flight_s, 0.0)
     # Launch, then correction normals: drawn always, the same stream with or without MCC.
     launch_noise, mcc_noise = rng.standard_normal((2, K, 4))
     v_act = _perturb(v0p, launch_noise, noise.speed_frac, noise.pointing_rad, 0.0)
@@ -1067,22 +1075,15 @@ def execute_hops(
     dv_total = dv_launch + dv_mcc + dv_brake
     prop = propellant_for_delta_v_kg(robot.isp_s, robot.dry_mass_kg + fuel, dv_total)
     miss = land - plan.target
-    # NaN out the infeasible rows of every field in one call (one row per field).
-    rows = np.array([np.hypot(miss[:, 0], miss[:, 1]), t_total, v_land, dv_launch, dv_mcc,
-                     dv_brake, dv_total, prop])  # fmt: skip
-    rows = np.where(ok, rows, np.nan)
-    return HopOutcome(
-        landing=np.where(ok[:, None], land, np.nan),
-        miss_m=rows[0],
-        t_flight_s=rows[1],
-        landing_speed_mps=rows[2],
-        dv_launch_mps=rows[3],
-        dv_mcc_mps=rows[4],
-        dv_brake_mps=rows[5],
-        dv_total_mps=rows[6],
-        propellant_kg=rows[7],
-        hard_landing=ok & (impact > cfg.max_safe_impact_mps),
-    )
+    rows = [np.hypot(miss[:, 0], miss[:, 1]), t_total, v_land, dv_launch, dv_mcc, dv_brake,
+            dv_total, prop]  # fmt: skip
+    hard = impact > cfg.max_safe_impact_mps
+    if not all_ok:
+        # NaN out the infeasible rows of every field in one call (one row per field).
+        rows = np.where(ok, np.array(rows), np.nan)
+        land = np.where(ok[:, None], land, np.nan)
+        hard &= ok
+    return HopOutcome(land, *rows, hard_landing=hard)
 
 
 # ----------------------------------------------------------------------------- skylight
