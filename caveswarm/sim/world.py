@@ -469,7 +469,8 @@ class World:
         if len(starts) == 0 or len(starts) > _PLAN_MEMO_BATCH:
             return plan_hops(self.cave, starts, ends, fuel_kg=fuel_kg, robot=self.robot,
                              g=self.g, config=self.hop_config)
-        asked = np.column_stack([starts, ends, fuel_kg])  # (K, 7): the memo's keys
+        # (K, 7): the memo's keys (concatenate: column_stack's own steps, without its overhead)
+        asked = np.concatenate((starts, ends, fuel_kg.reshape(-1, 1)), axis=1)
         keys = [row.tobytes() for row in asked]
         rows = [self.plan_memo.get(k) for k in keys]
         # A hop asked twice in one batch is planned once.
@@ -488,14 +489,15 @@ class World:
                 self.plan_memo[k] = row
             rows = [self.plan_memo[k] if row is None else row
                     for k, row in zip(keys, rows, strict=True)]
-        return HopPlan.unpacked(np.stack(rows))
+        return HopPlan.unpacked(np.array(rows))  # a fresh (K, 20) array, as np.stack makes
 
     def plan_ahead(self, starts: np.ndarray, ends: np.ndarray, fuel_kg: np.ndarray) -> None:
         """Queue hops likely to be asked soon (an env's masks at the landing of a robot in
         flight): `plan_hops` plans them with the next hops its memo lacks, in one batch, so
         the planner's fixed cost per call is shared. Only what the memo holds changes, never
         a result. At most _PLAN_MEMO_BATCH hops wait; more are left to be planned when asked."""
-        asked = np.column_stack([starts, ends, np.asarray(fuel_kg, np.float64)])
+        fuel = np.asarray(fuel_kg, np.float64).reshape(-1, 1)
+        asked = np.concatenate((starts, ends, fuel), axis=1)  # np.column_stack's own steps
         for a in asked:
             if len(self._ahead) >= _PLAN_MEMO_BATCH:
                 break
