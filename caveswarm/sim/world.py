@@ -511,11 +511,12 @@ class World:
         targets are not feasible."""
         robots = np.asarray(robots, np.int64)
         ok = np.isfinite(targets).all(axis=1)
-        rows = np.flatnonzero(ok)
+        rows = ok.nonzero()[0]  # ok is 1-D: np.flatnonzero without its ravel
         if rows.size == 0:
             return ok
-        starts, ends = self.pos[robots[rows]], targets[rows]
-        fuel = self.usable_fuel(robots[rows])
+        asking = robots[rows]
+        starts, ends = self.pos[asking], targets[rows]
+        fuel = self.usable_fuel(asking)
         plan = self.plan_hops(starts, ends, fuel)
         good = plan.feasible & ~self._crosses_rockfall(starts, ends)
         if self.fuel_limited:
