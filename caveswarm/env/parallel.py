@@ -295,7 +295,11 @@ class CaveswarmParallelEnv(ParallelEnv):
         """Per-agent infos: the team's figures (the same for all) plus each agent's own."""
         # Numbers and arrays only, the same keys every step: TorchRL builds its info spec from
         # the first infos and converts every value to a tensor.
+        # "refused" and "status" first (placeholders here): each agent's dict is a copy of this
+        # one with its own two values, half the cost of building 36 dicts key by key.
         team = {
+            "refused": False,
+            "status": 0,
             "t_s": float(self.world.t),
             "dt_s": float(dt_s),
             "mission_complete": bool(self.world.outcome == "complete"),
@@ -306,14 +310,16 @@ class CaveswarmParallelEnv(ParallelEnv):
         status = self.world.status.tolist()
         refused = refused.tolist()
         names = self.possible_agents
-        out = {names[i]: {"refused": bool(refused[i]), "status": status[i], **team}
-               for i in agents}  # fmt: skip
-        if self.action_type == "discrete":
-            # Rows of one fresh copy: each agent's its own (callers may change theirs), at
-            # one copy instead of one per agent.
-            masks = list(self._mask.copy())
-            for i in agents:
-                out[names[i]]["action_mask"] = masks[i]
+        # With discrete actions, the masks: rows of one fresh copy, each agent's its own
+        # (callers may change theirs), at one copy instead of one per agent.
+        masks = list(self._mask.copy()) if self.action_type == "discrete" else None
+        out = {}
+        for i in agents:
+            info = out[names[i]] = team.copy()
+            info["refused"] = bool(refused[i])
+            info["status"] = status[i]
+            if masks is not None:
+                info["action_mask"] = masks[i]
         return out
 
     def state(self) -> np.ndarray:

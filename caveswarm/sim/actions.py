@@ -105,8 +105,8 @@ def along_stations(cave, station: np.ndarray, passage: np.ndarray,
     `cave.locate` gives them). Row by row the same, so callers that know where their robots
     stand need not locate them again."""
     station = np.asarray(station, np.float64).reshape(-1)
-    delta = np.broadcast_to(np.asarray(delta_m, np.float64), station.shape)
-    offset = np.broadcast_to(np.asarray(offset_m, np.float64), station.shape)
+    delta = _per_row(delta_m, station.shape)
+    offset = _per_row(offset_m, station.shape)
     out = np.full((station.size, 3), np.nan)
     for k, sel in passage_groups(passage):
         p = cave.passages[k]
@@ -114,6 +114,17 @@ def along_stations(cave, station: np.ndarray, passage: np.ndarray,
         out[sel] = cave.floor_point(s, k, offset[sel])
     out[:, 2] += radius_m
     return out
+
+
+def _per_row(value: np.ndarray | float, shape: tuple[int]) -> np.ndarray:
+    """`value` as float64 of `shape`, as np.broadcast_to gives it (and refuses it), minus its
+    cost where none is needed: several µs a call, and hop targets are built every step."""
+    a = np.asarray(value, np.float64)
+    if a.shape == shape:
+        return a
+    if a.ndim == 0:
+        return np.full(shape, a)
+    return np.broadcast_to(a, shape)
 
 
 def passage_groups(passage: np.ndarray) -> list[tuple[int, np.ndarray | slice]]:
