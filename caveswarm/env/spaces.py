@@ -410,13 +410,13 @@ class Observer:
         targets[~has, 6] = np.nan
         return targets
 
-    def _plan_ahead(self, world: World) -> None:
+    def _plan_ahead(self, world: World, in_flight: np.ndarray) -> None:
         """Queue the hop actions of the robots in flight, at their landing, with the World
         (`World.plan_ahead`), and keep their targets. When such a robot lands, `refresh`
         finds the same station (and, if no bin opened or closed meanwhile, the same
-        frontier), so its mask is planned in a batch with others, not in a call of its own."""
-        flying = np.flatnonzero(~world.free & (world.status == ACTIVE)
-                                & kind_in(world.action, Act.HOP, Act.TRAVEL))  # fmt: skip
+        frontier), so its mask is planned in a batch with others, not in a call of its own.
+        `in_flight`: (N,) bool, the active robots that are busy (`masks` has them at hand)."""
+        flying = np.flatnonzero(in_flight & kind_in(world.action, Act.HOP, Act.TRAVEL))
         new = [i for i in flying.tolist()
                if self._ahead_at.get(i, (None,))[0] != world.pending_pos[i].tobytes()]  # fmt: skip
         if not new:
@@ -440,12 +440,13 @@ class Observer:
         n = world.n
         mask = np.zeros((n, N_ACTIONS), np.int8)
         mask[:, HOLD] = 1
-        free = world.free
+        free = world.free  # a property computed afresh: read once
+        active = world.status == ACTIVE
         stowed = free & (world.status == STOWED)
-        act = np.flatnonzero(free & (world.status == ACTIVE))
+        act = np.flatnonzero(free & active)
         targets = self.hop_targets(world, act)
         if self.exact_masks:
-            self._plan_ahead(world)
+            self._plan_ahead(world, active & ~free)
         if act.size:
             if self.exact_masks:
                 hops = world.hops_feasible(np.repeat(act, 7), targets[act].reshape(-1, 3))
@@ -465,25 +466,26 @@ class Observer:
         (N,) bool: the choice was infeasible and became a hold."""
         n = world.n
         actions = Actions.none(n)
-        free = world.free
-        given = choice >= 0
-        c = np.where(given, choice, HOLD)
-        feasible = mask[np.arange(n), c].astype(bool)
-        refused = given & free & ~feasible
-        c = np.where(feasible, c, HOLD)
-        go = np.flatnonzero(free & given)
-        hop = go[(c[go] >= 1) & (c[go] <= 7)]
-        if hop.size and not self.exact_masks:
-            ok = world.hops_feasible(hop, targets[hop, c[hop] - 1])
+        # Only the free robots given a choice get an order (usually one a step): work on them.
+        go = np.flatnonzero(world.free & (choice >= 0))
+        c = choice[go]  # a copy: the caller's choices stay
+        ok = mask[go, c] != 0
+        refused = np.zeros(n, bool)
+        refused[go[~ok]] = True
+        c[~ok] = HOLD
+        is_hop = np.flatnonzero((c >= 1) & (c <= 7))  # rows of go
+        if is_hop.size and not self.exact_masks:
+            hop = go[is_hop]
+            ok = world.hops_feasible(hop, targets[hop, c[is_hop] - 1])
             refused[hop[~ok]] = True
-            c[hop[~ok]] = HOLD
-            hop = hop[ok]
+            c[is_hop[~ok]] = HOLD
+            is_hop = is_hop[ok]
         # The orders by table, as `Actions.set` per kind would give them (fewer array calls):
         # holds last `hold_s`, the other kinds have no duration, hops go to their target.
-        cg = c[go]
-        actions.kind[go] = _ORDER_KIND[cg]
-        actions.duration_s[go] = np.where(cg == HOLD, self.hold_s, 0.0)
-        actions.target[hop] = targets[hop, c[hop] - 1]
+        actions.kind[go] = _ORDER_KIND[c]
+        actions.duration_s[go] = np.where(c == HOLD, self.hold_s, 0.0)
+        hop = go[is_hop]
+        actions.target[hop] = targets[hop, c[is_hop] - 1]
         return actions, refused
 
     def decode_box(
