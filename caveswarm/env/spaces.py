@@ -403,8 +403,9 @@ class Observer:
         delta = np.empty((station.size, 7))
         delta[:, :6] = HOP_DELTA_M
         has = np.isfinite(frontier) & (np.abs(frontier - station) > 0.5)
-        delta[:, 6] = np.clip(np.where(has, frontier - station, 0.0), -self.max_hop_m,
-                              self.max_hop_m)
+        # = np.clip(..., -max_hop_m, max_hop_m) minus its dispatch cost (finite values only).
+        delta[:, 6] = np.minimum(np.maximum(np.where(has, frontier - station, 0.0),
+                                            -self.max_hop_m), self.max_hop_m)  # fmt: skip
         targets = along_stations(world.cave, np.repeat(station, 7), np.repeat(passage, 7),
                                  delta.ravel(), 0.0, world.robot.radius_m).reshape(-1, 7, 3)
         targets[~has, 6] = np.nan
