@@ -308,11 +308,12 @@ class Observer:
         o[:, 6] = np.maximum(world.busy_until - world.t, 0.0) / BUSY_SCALE_S
         links, routes = world.links()
         hops = routes.hops[2:]
-        o[:, 7] = hops >= 0
-        o[:, 8] = np.where(hops >= 0, hops / HOPS_SCALE, 1.0)
+        routed = hops >= 0
+        o[:, 7] = routed
+        o[:, 8] = np.where(routed, hops / HOPS_SCALE, 1.0)
         if links.n_links:
             pairs = links.pairs.ravel()
-            count = np.bincount(pairs, minlength=world.n_total).astype(np.float64)
+            count = np.bincount(pairs, minlength=world.n_total)  # (int / float: as float64)
             best = np.zeros(world.n_total)
             np.maximum.at(best, pairs, np.repeat(links.quality, 2))
             o[:, 9] = count[2:] / LINKS_SCALE
