@@ -488,7 +488,7 @@ class Transport:
         node are taken in order while the running total fits). Downlink: ``src=base``.
         """
         nb = np.asarray(n_bytes)
-        if not np.issubdtype(nb.dtype, np.integer) or (nb < 0).any():
+        if not np.issubdtype(nb.dtype, np.integer) or np.count_nonzero(nb < 0):
             raise ConfigError("radio.n_bytes", n_bytes, "must be whole numbers of bytes >= 0")
         src, nb, dst_a = (
             np.atleast_1d(a).astype(np.int64).copy()
@@ -496,47 +496,52 @@ class Transport:
                 np.asarray(src), nb, np.asarray(self.base if dst is None else dst)
             )
         )
+        k = src.size
         for name, v in (("src", src), ("dst", dst_a)):
-            if v.size and (v.min() < 0 or v.max() >= self.n_nodes):
+            if k and (int(np.minimum.reduce(v)) < 0 or int(np.maximum.reduce(v)) >= self.n_nodes):
                 raise ConfigError(
                     f"radio.{name}", v.tolist(), f"node indices in [0, {self.n_nodes})"
                 )
-        k = src.size
         ids = self._next_id + np.arange(k, dtype=np.int64)
         self._next_id += k
-        self.generated_bytes += int(nb.sum())
+        self.generated_bytes += int(np.add.reduce(nb))
         ok = self.alive[src]
-        self.dropped_bytes["node_failed"] += int(nb[~ok].sum())
+        self.dropped_bytes["node_failed"] += int(np.add.reduce(nb, where=~ok))
         # a message to a node already failed can never arrive
         dead_dst = ok & ~self.alive[dst_a]
-        self.dropped_bytes["destination_failed"] += int(nb[dead_dst].sum())
+        self.dropped_bytes["destination_failed"] += int(np.add.reduce(nb, where=dead_dst))
         ok &= ~dead_dst
-        # running total per source node, in the order given
-        order = np.argsort(src, kind="stable")
-        s_sorted, b_sorted = src[order], np.where(ok, nb, 0)[order]
-        cs = np.cumsum(b_sorted)
-        first = np.r_[True, s_sorted[1:] != s_sorted[:-1]]
-        start_idx = np.maximum.accumulate(np.where(first, np.arange(k), 0)) if k else first
-        running = cs - (cs[start_idx] - b_sorted[start_idx]) if k else cs
-        fits_sorted = running <= (self.capacity_bytes - self.buffered())[s_sorted]
-        fits = np.empty(k, bool)
-        fits[order] = fits_sorted
+        fits = self._fits(src, np.where(ok, nb, 0))
         full = ok & ~fits
-        self.dropped_bytes["buffer_full"] += int(nb[full].sum())
+        self.dropped_bytes["buffer_full"] += int(np.add.reduce(nb, where=full))
         ok &= fits
         ids = np.where(ok, ids, -1)
         # delivered on the spot (a message to itself); zero-byte messages carry nothing
         here = ok & (src == dst_a)
         live = ok & ~here & (nb > 0)
-        if here.any():
-            self.delivered_bytes += int(nb[here].sum())
+        if np.count_nonzero(here):
+            self.delivered_bytes += int(np.add.reduce(nb, where=here))
             who = np.stack([ids[here], src[here], dst_a[here]])
             self._log_delivered(who, nb[here], float(t_s), float(t_s))
-        if live.any():
+        if np.count_nonzero(live):
             # a new message's chunk is held by its source
             chunks = np.stack([ids, src, dst_a, src, nb])[:, live]
             self._append(chunks, np.full(chunks.shape[1], float(t_s)))
         return ids
+
+    def _fits(self, src: np.ndarray, n_bytes: np.ndarray) -> np.ndarray:
+        """Whether each new message (K,) of n_bytes at node src fits in its source's free
+        buffer, with the messages of one node taken in the order given (running total)."""
+        order = np.argsort(src, kind="stable")
+        s_sorted, b_sorted = src[order], n_bytes[order]
+        # integer bytes: the running total of a node's messages is the running total of all
+        # minus that before the node's first message (found by a search: s_sorted is sorted)
+        cs = np.cumsum(b_sorted)
+        start = np.searchsorted(s_sorted, s_sorted)
+        running = cs - (cs - b_sorted)[start]
+        fits = np.empty(src.size, bool)
+        fits[order] = running <= (self.capacity_bytes - self.buffered())[s_sorted]
+        return fits
 
     def fail(self, nodes: int | np.ndarray) -> None:
         """Nodes fail: their buffers are lost, and messages addressed to them are dropped."""
