@@ -488,14 +488,9 @@ class Transport:
         node are taken in order while the running total fits). Downlink: ``src=base``.
         """
         nb = np.asarray(n_bytes)
-        if not np.issubdtype(nb.dtype, np.integer) or np.count_nonzero(nb < 0):
+        if nb.dtype.kind not in "iu" or np.count_nonzero(nb < 0):  # signed or unsigned ints
             raise ConfigError("radio.n_bytes", n_bytes, "must be whole numbers of bytes >= 0")
-        src, nb, dst_a = (
-            np.atleast_1d(a).astype(np.int64).copy()
-            for a in np.broadcast_arrays(
-                np.asarray(src), nb, np.asarray(self.base if dst is None else dst)
-            )
-        )
+        src, nb, dst_a = _int64_rows(src, nb, self.base if dst is None else dst)
         k = src.size
         for name, v in (("src", src), ("dst", dst_a)):
             if k and (int(np.minimum.reduce(v)) < 0 or int(np.maximum.reduce(v)) >= self.n_nodes):
@@ -521,18 +516,18 @@ class Transport:
         live = ok & ~here & (nb > 0)
         if np.count_nonzero(here):
             self.delivered_bytes += int(np.add.reduce(nb, where=here))
-            who = np.stack([ids[here], src[here], dst_a[here]])
+            who = np.array([ids[here], src[here], dst_a[here]])
             self._log_delivered(who, nb[here], float(t_s), float(t_s))
         if np.count_nonzero(live):
             # a new message's chunk is held by its source
-            chunks = np.stack([ids, src, dst_a, src, nb])[:, live]
+            chunks = np.array([ids, src, dst_a, src, nb])[:, live]
             self._append(chunks, np.full(chunks.shape[1], float(t_s)))
         return ids
 
     def _fits(self, src: np.ndarray, n_bytes: np.ndarray) -> np.ndarray:
         """Whether each new message (K,) of n_bytes at node src fits in its source's free
         buffer, with the messages of one node taken in the order given (running total)."""
-        order = np.argsort(src, kind="stable")
+        order = src.argsort(kind="stable")
         s_sorted, b_sorted = src[order], n_bytes[order]
         # integer bytes: the running total of a node's messages is the running total of all
         # minus that before the node's first message (found by a search: s_sorted is sorted)
@@ -761,6 +756,20 @@ class Transport:
         total = np.add.reduceat(c[_BYTES][order], starts)
         self._keep(order[starts])
         self._chunks[_BYTES] = total
+
+
+def _int64_rows(*values: object) -> np.ndarray:
+    """The values broadcast together, as rows of one new int64 array (at least 1-D each).
+
+    What `np.broadcast_arrays` and one cast per value give, in a few C calls (it runs once per
+    `Transport.generate`).
+    """
+    arrays = [np.asarray(v) for v in values]
+    shape = np.broadcast(*arrays).shape
+    rows = np.empty((len(arrays), *(shape or (1,))), np.int64)
+    for row, a in zip(rows, arrays, strict=True):
+        row[...] = a
+    return rows
 
 
 def _tree_budgets(links: Links, parent: np.ndarray, dt_s: float) -> np.ndarray:
