@@ -309,8 +309,9 @@ def to_networkx(
 # cost per call outweighs the work. So the transport keeps the integer fields of all chunks in
 # one array (selecting, appending or logging chunks is one call, not one per field), and its
 # hot paths call numpy's C entry points directly (np.count_nonzero, ndarray.nonzero,
-# ufunc.reduce) instead of .any(), .all(), np.flatnonzero and .sum(), whose Python wrappers
-# cost more than the work here.
+# ufunc.reduce, and the ndarray methods take, cumsum, argsort and searchsorted) instead of
+# .any(), .all(), np.flatnonzero, .sum() and the np.* functions, whose Python wrappers cost
+# more than the work here.
 
 DROP_REASONS = ("buffer_full", "node_failed", "destination_failed")
 _UNBOUNDED = np.int64(1) << 62  # the base's buffer (and the budget of a link nobody uses)
@@ -429,7 +430,7 @@ class Transport:
     def _record(self, rows: np.ndarray, n_bytes: np.ndarray, t_s: float) -> None:
         """Log `n_bytes` (k,) of chunks `rows` (k,) as delivered at t_s (the chunks keep them)."""
         if rows.size:
-            who = np.take(self._chunks[_WHO], rows, axis=1)
+            who = self._chunks[_WHO].take(rows, axis=1)
             self._log_delivered(who, n_bytes, self._created[rows], t_s)
             self.delivered_bytes += int(np.add.reduce(n_bytes))
 
@@ -456,7 +457,7 @@ class Transport:
         """Keep the chunks selected by a mask or an index array (in that order)."""
         if sel.dtype == bool:
             sel = sel.nonzero()[0]
-        self._chunks = np.take(self._chunks, sel, axis=1)
+        self._chunks = self._chunks.take(sel, axis=1)
         self._created = self._created[sel]
 
     def _append(self, chunks: np.ndarray, created: np.ndarray) -> None:
@@ -468,7 +469,7 @@ class Transport:
         """Move n_bytes (k,) of chunks `rows` (k,) (less than each holds) into new chunks at
         `holder` (k,), appended in that order."""
         self._chunks[_BYTES][rows] -= n_bytes
-        new = np.take(self._chunks, rows, axis=1)
+        new = self._chunks.take(rows, axis=1)
         new[_HOLDER] = holder
         new[_BYTES] = n_bytes
         self._append(new, self._created[rows])
@@ -531,8 +532,8 @@ class Transport:
         s_sorted, b_sorted = src[order], n_bytes[order]
         # integer bytes: the running total of a node's messages is the running total of all
         # minus that before the node's first message (found by a search: s_sorted is sorted)
-        cs = np.cumsum(b_sorted)
-        start = np.searchsorted(s_sorted, s_sorted)
+        cs = b_sorted.cumsum()
+        start = s_sorted.searchsorted(s_sorted)
         running = cs - (cs - b_sorted)[start]
         fits = np.empty(src.size, bool)
         fits[order] = running <= (self.capacity_bytes - self.buffered())[s_sorted]
@@ -562,7 +563,7 @@ class Transport:
         if not (dt_s >= 0):
             raise ConfigError("radio.dt_s", dt_s, "must be >= 0 s")
         depth = routes.hops
-        if np.count_nonzero(self.alive) < n and (depth[~self.alive] >= 0).any():
+        if np.count_nonzero(self.alive) < n and np.count_nonzero(depth[~self.alive] >= 0):
             raise ConfigError(
                 "radio.routes",
                 "through failed nodes",
@@ -745,7 +746,7 @@ class Transport:
         if c.shape[1] < 2:
             return
         key = c[_ID] * self.n_nodes + c[_HOLDER]
-        order = np.argsort(key)
+        order = key.argsort()
         key = key[order]
         first = np.empty(key.size, bool)
         first[0] = True
@@ -793,6 +794,6 @@ def _fifo_fill(group: np.ndarray, b: np.ndarray, cap: np.ndarray) -> np.ndarray:
     """
     if b.size == 0:
         return np.zeros(0, np.int64)
-    before = np.cumsum(b) - b
-    start = np.searchsorted(group, group)  # first row of each item's group
+    before = b.cumsum() - b
+    start = group.searchsorted(group)  # first row of each item's group
     return np.minimum(np.maximum(cap - (before - before[start]), 0), b)
