@@ -66,8 +66,7 @@ class StopPlanner:
             self.tried[self._frontier] = True
 
     def _open(self) -> np.ndarray:
-        imaged = self.world.coverage.best_res_mm2_per_px[self.faces] <= self.world.res_target
-        return ~(self.tried | imaged)
+        return ~(self.tried | self.world.imaged[self.faces])
 
     def next_stop(self) -> tuple[int, np.ndarray] | None:
         """(passage, resting point) of the next panorama, or None when nothing is left open."""

@@ -171,7 +171,6 @@ class World:
         self.target_area_m2 = float(self.coverage.area_m2[self.target_mask].sum())
         self.delivered_fraction = 0.0
         self.delivered_area_m2 = 0.0
-        self.map_updates = 0  # coverage updates so far: readers can tell when the map changed
         # Faces imaged at the target resolution (best_res <= res_target), kept up to date by
         # each capture from the faces it improved, and how often that set changed: readers
         # learn whether anything crossed the resolution without a pass over every face.
@@ -592,7 +591,6 @@ class World:
         """Panoramas that finished: update the imaged map, queue one data message per robot."""
         res = self.coverage.capture(self.pos[robots], self.heading(robots),
                                     t_s=self.action_start[robots], robot_ids=robots)
-        self.map_updates += 1
         improved = res.improved
         now = self.coverage.best_res_mm2_per_px[improved] <= self.res_target
         if (now != self.imaged[improved]).any():
