@@ -11,6 +11,7 @@ import math
 import warnings
 
 import numpy as np
+from numba import njit
 
 from caveswarm.errors import BackendWarning
 
@@ -128,46 +129,65 @@ class RayCaster:
         """True where the open segment a->b crosses the mesh (N,). Zero-length: never."""
         a = np.asarray(a, np.float64).reshape(-1, 3)
         b = np.asarray(b, np.float64).reshape(-1, 3)
-        d = b - a
-        # = np.linalg.norm(d, axis=1), the same sum ((x + y) + z, the order np.add.reduce
-        # takes over an axis of 3), several times faster over columns than over that axis.
-        x, y, z = d.T
-        length = np.sqrt(x * x + y * y + z * z)
-        live = length > 2.0 * EPS_M
-        n_live = np.count_nonzero(live)  # (one pass, for both tests below)
-        if n_live == len(live):  # the usual case: no gathers, no output to fill
-            return self._occluded_live(a, d, length) if n_live else np.zeros(0, dtype=bool)
-        out = np.zeros(len(live), dtype=bool)
-        if n_live:
-            idx = np.flatnonzero(live)
-            # (take: a row gather several times cheaper than fancy indexing)
-            out[idx] = self._occluded_live(a.take(idx, axis=0), d.take(idx, axis=0), length[idx])
-        return out
-
-    def _occluded_live(self, a: np.ndarray, d: np.ndarray, length: np.ndarray) -> np.ndarray:
-        """`occluded` for segments longer than 2 EPS_M, given a, b - a and its length."""
-        # Directions and origins as (3, N) rows, handed to embree as (N, 3) views (it reads
-        # any strides): numpy broadcasts the length along rows and the shift down columns
-        # without the buffered copies that the (N, 1) and (3,) operands of (N, 3) arrays take.
-        u = np.empty((3, len(length)))
-        np.divide(d.T, length, out=u)
-        far = length - 2.0 * EPS_M
         if self.backend != "embree":
-            return np.isfinite(self._first_hit_trimesh(a + EPS_M * u.T, u.T, far)[0])
-        # (a + EPS_M u) - shift, in one buffer (addition commutes exactly).
-        o = EPS_M * u
-        o += a.T
-        o -= self._shift[:, None]
-        o32 = o.astype(np.float32).T
-        u32 = u.astype(np.float32).T
-        far32 = far.astype(np.float32)
-        n = len(length)  # (o is (3, n))
+            return self._occluded_trimesh(a, b)
+        o32, u32, far32, live = _segment_rays(a, b, self._shift, EPS_M)
+        n_live = np.count_nonzero(live)
+        if n_live < len(live):  # zero-length segments are never blocked: cast the others
+            out = np.zeros(len(live), dtype=bool)
+            if n_live:
+                idx = np.flatnonzero(live)
+                out[idx] = self._occluded_embree(o32[idx], u32[idx], far32[idx])
+            return out
+        return self._occluded_embree(o32, u32, far32)
+
+    def _occluded_embree(self, o32: np.ndarray, u32: np.ndarray, far32: np.ndarray) -> np.ndarray:
+        """Embree's occlusion answers for rays prepared by `_segment_rays`."""
+        n = len(far32)
         if n <= _CHUNK:
             return self._scene.run(o32, u32, dists=far32, query="OCCLUDED") != -1
         out = np.empty(n, dtype=bool)
         for sl in _chunks(n):
             out[sl] = self._scene.run(o32[sl], u32[sl], dists=far32[sl], query="OCCLUDED") != -1
         return out
+
+    def _occluded_trimesh(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """`occluded` by trimesh's intersector (the slow fallback), the same rays."""
+        d = b - a
+        length = np.sqrt(np.add.reduce(d * d, axis=1))
+        out = np.zeros(len(a), dtype=bool)
+        live = np.flatnonzero(length > 2.0 * EPS_M)
+        if live.size:
+            u = d[live] / length[live, None]
+            far = length[live] - 2.0 * EPS_M
+            out[live] = np.isfinite(self._first_hit_trimesh(a[live] + EPS_M * u, u, far)[0])
+        return out
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _segment_rays(a, b, shift, eps):
+    """Embree rays (float32) of segments a -> b (N, 3) in the mesh's shifted frame: origins
+    ``eps`` along the segment, unit directions, far limits ``length - 2 eps``, and which
+    segments are longer than 2 eps (only those are cast). One pass instead of a dozen
+    array operations; the arithmetic is that of the numpy expressions
+    length = sqrt((dx dx + dy dy) + dz dz), u = d / length, o = (eps u + a) - shift."""
+    n = a.shape[0]
+    o32 = np.empty((n, 3), np.float32)
+    u32 = np.empty((n, 3), np.float32)
+    far32 = np.empty(n, np.float32)
+    live = np.empty(n, np.bool_)
+    for i in range(n):
+        dx = b[i, 0] - a[i, 0]
+        dy = b[i, 1] - a[i, 1]
+        dz = b[i, 2] - a[i, 2]
+        length = np.sqrt(dx * dx + dy * dy + dz * dz)
+        live[i] = length > 2.0 * eps
+        for k, dk in enumerate((dx, dy, dz)):
+            u = dk / length
+            u32[i, k] = u
+            o32[i, k] = (eps * u + a[i, k]) - shift[k]
+        far32[i] = length - 2.0 * eps
+    return o32, u32, far32, live
 
 
 def _tfar(max_dist_m: float | np.ndarray, n: int) -> np.ndarray:

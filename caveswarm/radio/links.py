@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
+from numba import njit
 from scipy.spatial import cKDTree
 from scipy.special import erfc
 
@@ -112,11 +113,12 @@ def candidate_pairs(
 def _pair_keys(pos: np.ndarray, max_range_m: float, alive: np.ndarray | None) -> np.ndarray:
     """Keys i * n + j (i < j), sorted, of the pairs of alive nodes closer than `max_range_m`."""
     n = pos.shape[0]
+    live = np.ones(n, bool) if alive is None else np.asarray(alive, dtype=bool)
+    if n <= _BRUTE_FORCE_NODES:  # a team: every pair is cheaper than building a tree
+        return _close_pair_keys(pos, live, max_range_m * max_range_m)
     idx = None  # None: every node takes part, a tree index is a node index
-    if alive is not None:
-        alive = np.asarray(alive, dtype=bool)
-        if not (alive.shape == (n,) and np.count_nonzero(alive) == n):
-            idx = np.flatnonzero(alive)
+    if np.count_nonzero(live) < n:
+        idx = np.flatnonzero(live)
     sub = pos if idx is None else pos[idx]
     if sub.shape[0] < 2:
         return np.zeros(0, np.int64)
@@ -129,6 +131,33 @@ def _pair_keys(pos: np.ndarray, max_range_m: float, alive: np.ndarray | None) ->
     # query_pairs gives i < j; idx is increasing, so that survives the mapping. Sort on one
     # integer key (np.lexsort on two columns is 40 times slower at 30k pairs).
     return np.sort(pairs[:, 0] * n + pairs[:, 1])
+
+
+# Up to this many nodes, pairs come from a compiled test of every pair (a few microseconds
+# for a team of 40, where building and querying a KD-tree costs some 40 us); above, the tree.
+_BRUTE_FORCE_NODES = 256
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _close_pair_keys(pos: np.ndarray, live: np.ndarray, r2: float) -> np.ndarray:
+    """Keys i * n + j (i < j, both live), in increasing order, of the pairs whose squared
+    distance ((dx^2 + dy^2) + dz^2, the KD-tree's own sum) is at most r2: the pairs
+    `cKDTree.query_pairs` finds."""
+    n = pos.shape[0]
+    out = np.empty(n * (n - 1) // 2, np.int64)
+    m = 0
+    for i in range(n):
+        if not live[i]:
+            continue
+        for j in range(i + 1, n):
+            if live[j]:
+                dx = pos[i, 0] - pos[j, 0]
+                dy = pos[i, 1] - pos[j, 1]
+                dz = pos[i, 2] - pos[j, 2]
+                if dx * dx + dy * dy + dz * dz <= r2:
+                    out[m] = i * n + j
+                    m += 1
+    return out[:m]
 
 
 def _split(keys: np.ndarray, n: int) -> np.ndarray:
