@@ -1,7 +1,9 @@
 """The relay network: link graph, routes to Base 0, weak points, and store-and-forward transport.
 
-Routing runs on `scipy.sparse.csgraph` (it is in the simulation's hot path); `to_networkx`
-exports the same graph for users. Node 0 is Base 0 unless told otherwise (``base=``).
+Fewest-hop routes come from a compiled breadth-first search (they are in the simulation's hot
+path; among equal routes the next hop is the neighbour with the lowest index), the most
+reliable ones from `scipy.sparse.csgraph`; `to_networkx` exports the same graph for users.
+Node 0 is Base 0 unless told otherwise (``base=``).
 
 Transport (`Transport`) is a fluid store-and-forward model over the routing tree: each node
 holds messages in a bounded byte buffer; over an interval dt every tree link (child, parent)
@@ -17,6 +19,7 @@ from dataclasses import dataclass
 
 import networkx as nx
 import numpy as np
+from numba import njit
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra
 
@@ -154,8 +157,9 @@ def routes_to_base(
     """Routes to `base` from every node: fewest hops, or the most reliable ("quality").
 
     Equivalent to networkx shortest paths on the same graph (ties may pick another route of the
-    same cost). ``alive`` (N,) bool: a failed base makes every node unreachable (links should
-    already leave failed nodes out; `disk_los(..., alive=)` does).
+    same cost; with "hops" the next hop among equal routes is the neighbour with the lowest
+    index, see `_fewest_hop_tree`). ``alive`` (N,) bool: a failed base makes every node
+    unreachable (links should already leave failed nodes out; `disk_los(..., alive=)` does).
     """
     n = links.n_nodes
     if metric not in ROUTE_METRICS:
@@ -170,18 +174,59 @@ def routes_to_base(
             np.full(n, -1, np.int64),
             np.full(n, np.inf),
         )
-    g = adjacency(links, metric)
-    cost, pred = dijkstra(
-        g, directed=True, indices=base, unweighted=(metric == "hops"), return_predecessors=True
-    )
+    if metric == "hops":
+        next_hop, hops = _fewest_hop_tree(links.pairs, n, base)
+        return Routes(base, metric, next_hop, hops, np.where(hops >= 0, hops, np.inf))
+    cost, pred = dijkstra(adjacency(links, metric), directed=True, indices=base,
+                          return_predecessors=True)  # fmt: skip
     reach = np.isfinite(cost)
     next_hop = np.where(reach, pred, -1).astype(np.int64)
     next_hop[base] = -1
-    if metric == "hops":
-        hops = np.where(reach, cost, -1).astype(np.int64)
-    else:
-        hops = _tree_depth(np.where(next_hop >= 0, next_hop, 0), base, reach)
+    hops = _tree_depth(np.where(next_hop >= 0, next_hop, 0), base, reach)
     return Routes(base, metric, next_hop, hops, cost)
+
+
+@njit(cache=True, nogil=True)
+def _fewest_hop_tree(pairs: np.ndarray, n: int, base: int) -> tuple[np.ndarray, np.ndarray]:
+    """Breadth-first search from `base` over the links `pairs` (M, 2): the hops of every node
+    to the base (-1: unreachable) and its next hop (-1 at the base and where unreachable).
+
+    Among neighbours one hop nearer the base, the next hop is the one with the lowest index:
+    a rule of our own, so routes do not depend on a library's tie-breaking (scipy's
+    Dijkstra, used before, picks among equal routes by the order of its heap).
+    """
+    deg = np.zeros(n + 1, np.int64)
+    for k in range(pairs.shape[0]):
+        deg[pairs[k, 0] + 1] += 1
+        deg[pairs[k, 1] + 1] += 1
+    start = np.cumsum(deg)  # CSR offsets: node v's neighbours are nbr[start[v]:start[v + 1]]
+    fill = start[:-1].copy()
+    nbr = np.empty(start[-1], np.int64)
+    for k in range(pairs.shape[0]):
+        a, b = pairs[k, 0], pairs[k, 1]
+        nbr[fill[a]] = b
+        fill[a] += 1
+        nbr[fill[b]] = a
+        fill[b] += 1
+    hops = np.full(n, -1, np.int64)
+    next_hop = np.full(n, -1, np.int64)
+    queue = np.empty(n, np.int64)
+    hops[base] = 0
+    queue[0] = base
+    head, tail = 0, 1
+    while head < tail:  # nodes leave the queue by depth: all of depth d before any of d + 1
+        v = queue[head]
+        head += 1
+        for e in range(start[v], start[v + 1]):
+            u = nbr[e]
+            if hops[u] < 0:
+                hops[u] = hops[v] + 1
+                next_hop[u] = v
+                queue[tail] = u
+                tail += 1
+            elif hops[u] == hops[v] + 1 and v < next_hop[u]:
+                next_hop[u] = v
+    return next_hop, hops
 
 
 def components(links: Links) -> tuple[int, np.ndarray]:

@@ -434,3 +434,15 @@ def test_robot_to_robot_goes_up_to_the_branch_then_down():
     tr.step(links, r, 1.0, 1.0)
     d = tr.delivered()
     assert d["dst"].tolist() == [3] and d["bytes"].tolist() == [500] and tr.conserved()
+
+
+@settings(max_examples=80, deadline=None)
+@given(links=graphs(), data=st.data())
+def test_fewest_hop_ties_go_to_the_lowest_index_neighbour(links, data):
+    base = data.draw(st.integers(0, links.n_nodes - 1))
+    r = routes_to_base(links, base)
+    g = _nx(links, False)
+    depth = nx.single_source_shortest_path_length(g, base)
+    for v, d in depth.items():
+        if v != base:
+            assert r.next_hop[v] == min(u for u in g[v] if depth.get(u) == d - 1)
