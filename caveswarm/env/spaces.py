@@ -64,6 +64,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from gymnasium import spaces
+from numba import njit
 
 from caveswarm.sim.actions import (
     Act,
@@ -184,7 +185,6 @@ class Observer:
         # robot -> (landing bytes, its station, offset, passage): the landing last queued
         # (_plan_ahead), located then, so that `_locate` need not locate it again on arrival
         self._ahead_at: dict[int, tuple[bytes, float, float, int]] = {}
-        self._not_self = ~np.eye(world.n, dtype=bool)
         self.refresh(world)
 
     # -- per-step world summaries ----------------------------------------------------------
@@ -356,23 +356,8 @@ class Observer:
     def _mates(self, world: World, alive: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Distance (m) to the nearest alive teammate ahead and behind on the same passage
         (bases count as behind); 2 radio ranges when there is none."""
-        far = 2.0 * world.scenario.radio.range_m
-        s, p, pos = self.station, self.passage, self._pos
-        # Squared distances summed as np.linalg.norm sums them ((x + y) + z, the order
-        # np.add.reduce takes over the last axis), several times faster than a reduction over
-        # an axis of 3; the root after the minimum (the same numbers: the root is monotonic).
-        x, y, z = pos.T
-        dx, dy, dz = x[:, None] - x, y[:, None] - y, z[:, None] - z
-        d2 = np.where((p[:, None] == p) & alive & self._not_self, dx * dx + dy * dy + dz * dz,
-                      np.inf)  # fmt: skip
-        ds = s - s[:, None]  # [i, j]: station of j - station of i
-        ahead_d = np.sqrt(np.minimum.reduce(np.where(ds > 1e-6, d2, np.inf), axis=1,
-                                            initial=np.inf))  # fmt: skip
-        behind_d = np.sqrt(np.minimum.reduce(np.where(ds <= 1e-6, d2, np.inf), axis=1,
-                                             initial=np.inf))  # fmt: skip
-        base = pos - world.cave.base1
-        behind_d = np.minimum(behind_d, np.sqrt(np.add.reduce(base * base, axis=1)))
-        return np.minimum(ahead_d, far), np.minimum(behind_d, far)
+        return _nearest_mates(self._pos, self.station, self.passage, alive, world.cave.base1,
+                              2.0 * world.scenario.radio.range_m)  # fmt: skip
 
     # -- actions ---------------------------------------------------------------------------
     def hop_targets(self, world: World, robots: np.ndarray) -> np.ndarray:
@@ -520,3 +505,36 @@ class Observer:
         hold = go & (actions.kind == Act.NONE)
         actions.set(np.flatnonzero(hold), Act.HOLD, duration_s=self.hold_s)
         return actions, refused
+
+
+@njit(cache=True, nogil=True)
+def _nearest_mates(pos, station, passage, alive, base1, far):
+    """`Observer._mates` for all robots in one pass over the pairs: for each robot i, the
+    distance to the nearest alive j != i on its passage whose station is more than 1e-6 m
+    ahead (ahead) or not (behind, which Base 1 also bounds), capped at `far`. Squared
+    distances are summed (dx^2 + dy^2) + dz^2, as np.linalg.norm sums them, and rooted after
+    the minimum (the same numbers: the root is monotonic)."""
+    n = pos.shape[0]
+    ahead = np.empty(n)
+    behind = np.empty(n)
+    for i in range(n):
+        a2 = np.inf
+        b2 = np.inf
+        for j in range(n):
+            if j == i or not alive[j] or passage[j] != passage[i]:
+                continue
+            dx = pos[i, 0] - pos[j, 0]
+            dy = pos[i, 1] - pos[j, 1]
+            dz = pos[i, 2] - pos[j, 2]
+            d2 = dx * dx + dy * dy + dz * dz
+            ds = station[j] - station[i]
+            if ds > 1e-6:
+                a2 = min(a2, d2)
+            elif ds <= 1e-6:  # (a NaN station is neither)
+                b2 = min(b2, d2)
+        bx = pos[i, 0] - base1[0]
+        by = pos[i, 1] - base1[1]
+        bz = pos[i, 2] - base1[2]
+        ahead[i] = min(np.sqrt(a2), far)
+        behind[i] = min(min(np.sqrt(b2), np.sqrt(bx * bx + by * by + bz * bz)), far)
+    return ahead, behind

@@ -20,6 +20,7 @@ from functools import lru_cache
 from typing import Protocol
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike
 
 from caveswarm.errors import ConfigError
@@ -461,8 +462,7 @@ _END_RAYS = _end_ray_dirs()
 # Ring of 8 chords around each centre chord, at angles k pi/4 from the left side vector
 # towards up; the roof-side and floor-side members classify a failure (ceiling or obstacle).
 _RING_ANG = np.arange(8) * (np.pi / 4.0)
-_RING_COS = np.cos(_RING_ANG)[:, None, None, None]
-_RING_SIN = np.sin(_RING_ANG)[:, None, None, None]
+_RING_COS_SIN = np.array([np.cos(_RING_ANG), np.sin(_RING_ANG)])  # (2, 8)
 _RING_UP = (np.sin(_RING_ANG) > 0.3)[None, :]
 _RING_DOWN = (np.sin(_RING_ANG) < -0.3)[None, :]
 # Cross product a x b by components: a[YZX] * b[ZXY] - a[ZXY] * b[YZX] (numpy's own formula),
@@ -561,23 +561,19 @@ def _check_arcs(
     K = len(start)
     n = cfg.n_samples
     hop = np.arange(K) if hop is None else hop
-    pts, need = _arc_samples(start, target, u, vx, vz, t, g, r, cfg)
     # The end rays depend on the target only: cast them once per hop, from its first arc.
+    # A resting robot at the target must not overlap rock (a boulder or wall beside it): rays
+    # of length r - contact_tol from the target centre: straight down and 16 azimuths at
+    # -60, -40, -20, 0 and +40 deg (they stay clear of a flat floor r below; the steep ones
+    # catch a robot perched on the flank of a boulder).
     ends = target[_group_starts(hop)] if check_end else target[:0]
     # Segments: centre chords (K, n-1), ring chords (8, K, n-1), end rays (hops, 81).
     n_chord = K * (n - 1) * 9
-    n_end = len(ends) * len(_END_RAYS)
-    seg_a, seg_b = np.empty((n_chord + n_end, 3)), np.empty((n_chord + n_end, 3))
-    _chord_rays(seg_a[:n_chord], seg_b[:n_chord], pts, need, left)
-    if check_end:
-        # A resting robot at the target must not overlap rock (a boulder or wall beside it):
-        # rays of length r - contact_tol from the target centre: straight down and 16
-        # azimuths at -60, -40, -20, 0 and +40 deg (they stay clear of a flat floor r below;
-        # the steep ones catch a robot perched on the flank of a boulder).
-        shape = (len(ends), len(_END_RAYS), 3)
-        seg_a[n_chord:].reshape(shape)[:] = ends[:, None, :]
-        reach = (r - cfg.contact_tol_m) * _END_RAYS
-        np.add(ends[:, None, :], reach, out=seg_b[n_chord:].reshape(shape))
+    pts, need, seg_a, seg_b = _arc_rays(
+        start, target, u, left, vx, vz, t, float(g), float(r), cfg.contact_zone_m,
+        cfg.contact_tol_m, cfg.margin_m, _unit_grid(n - 2), _RING_COS_SIN, ends,
+        (r - cfg.contact_tol_m) * _END_RAYS,
+    )  # fmt: skip
     blocked = np.asarray(cave.occluded(seg_a, seg_b))
     chord_hit = blocked[:n_chord].reshape(9, K, n - 1)  # the centre chord, then its ring
     chord_bad = _any(_any(chord_hit, axis=0), axis=1)
@@ -627,51 +623,97 @@ def _clearance_slack(cave: CaveLike, sp, need, todo, hop):
         won[hop[first[_all(slack_first >= -1e-6, axis=1)]]] = True
 
 
-def _arc_samples(start, target, u, vx, vz, t, g, r, cfg):
-    """Arc samples (K, n, 3) and the clearance each needs (K, n), m.
+@njit(cache=True, nogil=True, error_model="numpy")
+def _arc_rays(start, target, u, left, vx, vz, t, g, r, zone_m, tol_m, margin_m, grid,
+              ring, ends, reach):  # fmt: skip
+    """Arc samples, the clearance each needs, and the segments to check, for K arcs.
 
-    Equal time steps plus one sample at each edge of the contact zones (about contact_zone_m
-    along the arc from launch and landing), so the required clearance ramps over the zone and
-    not over a whole chord of a long hop. The ends touch the floor: the required clearance
-    ramps from r - contact_tol at the contact points to r + margin over the contact zone."""
-    K = len(start)
-    n = cfg.n_samples
-    v = u * vx[:, None]
-    v[:, 2] = vz
-    # Launch and landing speeds -> the fractions of the flight time spent in each zone.
-    speed = np.maximum(np.hypot(vx, np.array([vz, vz - g * t])), 1e-9)
-    zone = _clip(cfg.contact_zone_m / (speed * np.maximum(t, 1e-9)), 0.5)
-    frac = np.empty((K, n))
-    frac[:, : n - 2] = _unit_grid(n - 2)
-    frac[:, n - 2] = zone[0]
-    frac[:, n - 1] = 1.0 - zone[1]
-    frac.sort(axis=1)
-    pts = _arc_at(start, v, t, frac, g)
-    ends = np.array([start, target])[:, :, None, :]  # (2, K, 1, 3)
-    d_end = np.minimum.reduce(_norm3(pts - ends), axis=0)
-    ramp = _clip(d_end / cfg.contact_zone_m, 1.0)
-    need = (r - cfg.contact_tol_m) + (cfg.margin_m + cfg.contact_tol_m) * ramp
-    return pts, need
+    Samples (K, n, 3) (m): equal time steps (``grid``, n - 2 of them) plus one at each edge
+    of the contact zones (about ``zone_m`` along the arc from launch and landing), so the
+    required clearance (K, n) ramps over the zone and not over a whole chord of a long hop:
+    from r - contact_tol at the contact points (the ends touch the floor) to r + margin,
+    linearly in the distance to the nearer end over the zone.
 
+    Segments (starts, ends) (9 K (n-1) + 81 H, 3): the centre chords between samples (K, n-1),
+    then the ring of 8 chords around each, offset by the required clearance along
+    cos(a) left + sin(a) up for the ring angles a (``ring`` (2, 8): their cosines and sines)
+    (8, K, n-1), ring-major; then from each of the H ``ends``, rays to ``end + reach`` (81, 3).
 
-def _chord_rays(ra, rb, pts, need, left):
-    """Fill ``ra`` and ``rb`` (9 K (n-1), 3) with the starts and ends of the chord segments:
-    the centre chords (K, n-1), then the ring of 8 offset by the required clearance
-    (8, K, n-1). Ring-major, so the arithmetic runs over long contiguous rows."""
-    K, n = need.shape
+    One pass instead of some forty array operations; the arithmetic (and so every number) is
+    that of the numpy expressions: p = start + v tau, z -= (g / 2) tau^2 with tau = t frac
+    and v = (u vx, vz); speeds hypot(vx, vz) and hypot(vx, vz - g t) (floored at 1e-9); up =
+    chord x left normalised by max(|.|, 1e-12); norms summed (x^2 + y^2) + z^2.
+    """
+    K = start.shape[0]
+    n = grid.shape[0] + 2
     m = K * (n - 1)
-    chord = pts[:, 1:] - pts[:, :-1]
-    side = left[:, None, :]
-    up = _cross(chord, side)  # forward x left = up
-    up /= np.maximum(_norm3(up)[..., None], 1e-12)
-    side = np.repeat(side, n - 1, axis=1)  # (K, n-1, 3), contiguous
-    ring = _RING_COS * side + _RING_SIN * up  # (8, K, n-1, 3)
-    rad = np.repeat(np.maximum(need, 0.0)[:, :, None], 3, axis=2)  # (K, n, 3)
-    for out, p, r in ((ra, pts[:, :-1], rad[:, :-1]), (rb, pts[:, 1:], rad[:, 1:])):
-        out[:m].reshape(K, n - 1, 3)[:] = p
-        ring_out = out[m:].reshape(8, K, n - 1, 3)
-        np.multiply(ring, r, out=ring_out)
-        ring_out += p
+    H = ends.shape[0]
+    E = reach.shape[0]
+    pts = np.empty((K, n, 3))
+    need = np.empty((K, n))
+    seg_a = np.empty((9 * m + H * E, 3))
+    seg_b = np.empty((9 * m + H * E, 3))
+    frac = np.empty(n)
+    v = np.empty(3)
+    up = np.empty(3)
+    for i in range(K):
+        ti = t[i]
+        v[0] = u[i, 0] * vx[i]
+        v[1] = u[i, 1] * vx[i]
+        v[2] = vz[i]
+        tt = np.maximum(ti, 1e-9)
+        s0 = np.maximum(np.hypot(vx[i], vz[i]), 1e-9)
+        s1 = np.maximum(np.hypot(vx[i], vz[i] - g * ti), 1e-9)
+        frac[: n - 2] = grid
+        frac[n - 2] = np.minimum(np.maximum(zone_m / (s0 * tt), 0.0), 0.5)
+        frac[n - 1] = 1.0 - np.minimum(np.maximum(zone_m / (s1 * tt), 0.0), 0.5)
+        frac.sort()
+        for j in range(n):
+            tau = ti * frac[j]
+            d0 = 0.0
+            d1 = 0.0
+            for k in range(3):
+                p = start[i, k] + v[k] * tau
+                if k == 2:
+                    p -= 0.5 * g * (tau * tau)
+                pts[i, j, k] = p
+            for k in range(3):
+                e0 = pts[i, j, k] - start[i, k]
+                e1 = pts[i, j, k] - target[i, k]
+                d0 += e0 * e0
+                d1 += e1 * e1
+            d_end = np.minimum(np.sqrt(d0), np.sqrt(d1))
+            ramp = np.minimum(np.maximum(d_end / zone_m, 0.0), 1.0)
+            need[i, j] = (r - tol_m) + (margin_m + tol_m) * ramp
+        for j in range(n - 1):
+            c0 = pts[i, j + 1, 0] - pts[i, j, 0]
+            c1 = pts[i, j + 1, 1] - pts[i, j, 1]
+            c2 = pts[i, j + 1, 2] - pts[i, j, 2]
+            up[0] = c1 * left[i, 2] - c2 * left[i, 1]
+            up[1] = c2 * left[i, 0] - c0 * left[i, 2]
+            up[2] = c0 * left[i, 1] - c1 * left[i, 0]
+            norm = np.maximum(np.sqrt(up[0] * up[0] + up[1] * up[1] + up[2] * up[2]), 1e-12)
+            for k in range(3):
+                up[k] /= norm
+            row = i * (n - 1) + j
+            ra = np.maximum(need[i, j], 0.0)
+            rb = np.maximum(need[i, j + 1], 0.0)
+            for k in range(3):
+                seg_a[row, k] = pts[i, j, k]
+                seg_b[row, k] = pts[i, j + 1, k]
+            for q in range(8):
+                ring_row = m + q * m + row
+                for k in range(3):
+                    off = ring[0, q] * left[i, k] + ring[1, q] * up[k]
+                    seg_a[ring_row, k] = off * ra + pts[i, j, k]
+                    seg_b[ring_row, k] = off * rb + pts[i, j + 1, k]
+    for h in range(H):
+        for e in range(E):
+            row = 9 * m + h * E + e
+            for k in range(3):
+                seg_a[row, k] = ends[h, k]
+                seg_b[row, k] = ends[h, k] + reach[e, k]
+    return pts, need, seg_a, seg_b
 
 
 def _failed_at_roof(cave: CaveLike, hits, slack, sp):
