@@ -17,6 +17,7 @@ import networkx as nx
 import numpy as np
 import shapely
 import trimesh
+from numba import njit
 from scipy.spatial import cKDTree
 
 from caveswarm import __version__
@@ -38,7 +39,6 @@ _CLEARANCE_BLOCK = 4096
 # which a lookup in it beats the tree's wrapper.
 _GRID_CELL_M = 1.0
 _GRID_REACH_M = 4.0
-_GRID_MIN_POINTS = 16
 
 
 @dataclass(eq=False)
@@ -231,12 +231,6 @@ class Cave:
                 np.concatenate([p.normal for p in self.passages]))
 
     @cached_property
-    def _sample_xy(self) -> tuple[np.ndarray, np.ndarray]:
-        """Contiguous plan x and y (S,) of the passage samples, for `_nearest_sample`."""
-        spts = self._samples[0]
-        return np.ascontiguousarray(spts[:, 0]), np.ascontiguousarray(spts[:, 1])
-
-    @cached_property
     def _sample_grid(self) -> dict[str, np.ndarray]:
         """Plan grid for `_nearest_sample`: square cells of _GRID_CELL_M, covering every
         cell within _GRID_REACH_M (in cells, per axis) of a passage sample.
@@ -273,51 +267,17 @@ class Cave:
     def _nearest_sample(self, xy: np.ndarray) -> np.ndarray:
         """Index (N,) into `_samples` of the sample nearest in plan to each point of xy (N,2).
 
-        The same as the KD-tree's answer, whose wrapper alone costs more than a scan of all
-        samples for one point, and per point more than a `_sample_grid` lookup for many.
-        Both use the tree's own squared distances, (x - X)^2 + (y - Y)^2 in that order, and
-        leave ties for the nearest (the tree picks by its own order) and non-finite
-        distances to the tree.
+        The same as the KD-tree's answer, from the candidates of each point's `_sample_grid`
+        cell (one compiled pass: the tree's wrapper alone costs more for a few points). It
+        uses the tree's own squared distances, (x - X)^2 + (y - Y)^2 in that order, and
+        leaves points off the grid, not finite, or tied between samples to the tree.
         """
-        if len(xy) == 1:
-            x, y = self._sample_xy
-            d2 = x - xy[0, 0]
-            d2 *= d2
-            dy = y - xy[0, 1]
-            dy *= dy
-            d2 += dy
-            k = d2.argmin()
-            if np.count_nonzero(d2 == d2[k]) == 1:  # (else a tie, NaN or inf everywhere)
-                return np.array([k])
-        elif len(xy) >= _GRID_MIN_POINTS:
-            k = self._nearest_in_grid(xy)
-            if k is not None:
-                return k
-        return self._samples[3].query(xy)[1]
-
-    def _nearest_in_grid(self, xy: np.ndarray) -> np.ndarray | None:
-        """`_nearest_sample` by the candidates of each point's `_sample_grid` cell; None if a
-        point is off the grid (or not finite) or tied between samples."""
         g = self._sample_grid
-        f = (xy - g["origin"]) / _GRID_CELL_M
-        if not ((f >= 0.0) & (f < g["shape"])).all():
-            return None
-        c = f.astype(np.int64)  # (floor: f >= 0)
-        key = c[:, 0] * g["ny"] + c[:, 1]
-        pos = np.minimum(np.searchsorted(g["keys"], key), len(g["keys"]) - 1)
-        if not (g["keys"][pos] == key).all():
-            return None
-        cand = g["cand"].take(pos, axis=0)
-        d2 = g["x"].take(cand) - xy[:, 0:1]
-        d2 *= d2
-        dy = g["y"].take(cand) - xy[:, 1:2]
-        dy *= dy
-        d2 += dy
-        row = np.arange(len(xy))
-        j = d2.argmin(axis=1)
-        if np.count_nonzero(d2 == d2[row, j][:, None]) != len(xy):  # a tie
-            return None
-        return cand[row, j]
+        k = _grid_nearest(np.ascontiguousarray(xy, np.float64), g["origin"], _GRID_CELL_M,
+                          g["shape"], g["ny"], g["keys"], g["cand"], g["x"], g["y"])  # fmt: skip
+        if k.size and int(k.min()) < 0:
+            return self._samples[3].query(xy)[1]
+        return k
 
     def locate(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Nearest passage, station (m) along it and signed lateral offset (m, left positive)."""
@@ -645,3 +605,36 @@ def _point_triangle_dist2(p: np.ndarray, tri: np.ndarray) -> np.ndarray:
     diff = p - closest
     out = np.einsum("...i,...i", diff, diff)
     return np.where(np.isfinite(out), out, np.inf)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _grid_nearest(xy, origin, cell_m, shape, ny, keys, cand, x, y):
+    """`Cave._nearest_sample` by the `_sample_grid` candidates of each point's cell: the
+    index of the nearest candidate, or -1 where the point is off the grid (or not finite)
+    or two candidates tie (the caller asks the tree then)."""
+    n = xy.shape[0]
+    out = np.empty(n, np.int64)
+    for i in range(n):
+        fx = (xy[i, 0] - origin[0]) / cell_m
+        fy = (xy[i, 1] - origin[1]) / cell_m
+        if not (fx >= 0.0 and fx < shape[0] and fy >= 0.0 and fy < shape[1]):
+            out[i] = -1
+            continue
+        key = np.int64(fx) * ny + np.int64(fy)
+        pos = min(np.searchsorted(keys, key), keys.shape[0] - 1)
+        if keys[pos] != key:
+            out[i] = -1
+            continue
+        best = np.inf
+        best_j = -1
+        ties = 0
+        for c in cand[pos]:
+            dx = x[c] - xy[i, 0]
+            dy = y[c] - xy[i, 1]
+            d2 = dx * dx + dy * dy
+            if d2 < best:
+                best, best_j, ties = d2, c, 0
+            elif d2 == best:
+                ties += 1
+        out[i] = best_j if ties == 0 else -1
+    return out

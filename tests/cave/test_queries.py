@@ -136,8 +136,8 @@ def test_faces_up_table_matches_the_per_face_sign(rich_cave):
 
 
 def test_nearest_sample_is_the_kd_trees_answer(rich_cave):
-    """`_nearest_sample` (a scan for one point, a grid lookup for many) gives the tree's
-    index: near and far from the passages, on samples, at ties between two samples (the
+    """`_nearest_sample` (a compiled grid lookup; the tree for ties and stray points) gives
+    the tree's index: near and far from the passages, on samples, at ties between two samples (the
     midpoints) and on cell corners, for every batch size; non-finite points still raise."""
     spts, _, _, tree = rich_cave._samples
     xy = spts[:, :2]
