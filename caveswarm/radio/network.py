@@ -25,6 +25,7 @@ from scipy.sparse.csgraph import connected_components, dijkstra
 
 from caveswarm.errors import ConfigError
 from caveswarm.radio.links import Links
+from caveswarm.radio.waves import BYTES, DST, HOLDER, interval
 
 ROUTE_METRICS = ("hops", "quality")
 # Added to each link's -ln(quality) so that, among routes of equal quality, the one with fewer
@@ -350,47 +351,13 @@ def to_networkx(
 # --------------------------------------------------------------------------------------------
 # Store-and-forward transport
 #
-# An interval moves a few hundred chunks among a few dozen nodes, sizes at which numpy's fixed
-# cost per call outweighs the work. So the transport keeps the integer fields of all chunks in
-# one array (selecting, appending or logging chunks is one call, not one per field), and its
-# hot paths call numpy's C entry points directly (np.count_nonzero, ndarray.nonzero,
-# ufunc.reduce, and the ndarray methods take, cumsum, argsort and searchsorted) instead of
-# .any(), .all(), np.flatnonzero, .sum() and the np.* functions, whose Python wrappers cost
-# more than the work here.
+# The transport keeps the integer fields of all chunks in one array (rows `waves.ID` .. `BYTES`:
+# selecting, appending or logging chunks is one call, not one per field). An interval's waves
+# run compiled (`waves.interval`): they move a few hundred chunks among a few dozen nodes, sizes
+# at which numpy's fixed cost per call outweighs the work many times.
 
 DROP_REASONS = ("buffer_full", "node_failed", "destination_failed")
 _UNBOUNDED = np.int64(1) << 62  # the base's buffer (and the budget of a link nobody uses)
-# Rows of `Transport._chunks` (int64, one column per chunk); the first three, the message's
-# identity, are also the first rows of the delivery log.
-_ID, _SRC, _DST, _HOLDER, _BYTES = range(5)
-_WHO = slice(_ID, _DST + 1)  # the rows that say which message a chunk is part of
-
-
-def _ancestors(lift: list[np.ndarray], v: np.ndarray, k: np.ndarray) -> np.ndarray:
-    """The k-th ancestor of each node in v (binary lifting), k >= 0."""
-    v = v.copy()
-    for bit, table in enumerate(lift):
-        m = ((k >> bit) & 1).astype(bool)
-        if np.count_nonzero(m):
-            v[m] = table[v[m]]
-    return v
-
-
-@dataclass
-class _StepContext:
-    """What one interval's waves share: the routing tree and the budgets left.
-
-    ``downlink``: some chunk is bound away from the base (chunks made during the interval copy
-    the destination of the one they split from, so this holds for the whole interval).
-    """
-
-    depth: np.ndarray
-    parent: np.ndarray
-    lift: list[np.ndarray] | None
-    budget: np.ndarray
-    free: np.ndarray
-    t_end: float
-    downlink: bool
 
 
 class Transport:
@@ -405,7 +372,7 @@ class Transport:
     the resolution of the interval (delivery is stamped at the interval's end).
 
     Message state is a table with one column per (message, holder) chunk: `_chunks` (5, K)
-    int64 with rows _ID, _SRC, _DST, _HOLDER, _BYTES, and `_created` (K,) float64 (s).
+    int64 with rows `waves.ID, SRC, DST, HOLDER, BYTES`, and `_created` (K,) float64 (s).
     """
 
     def __init__(self, n_nodes: int, buffer_bytes: int | np.ndarray, base: int = 0):
@@ -438,11 +405,11 @@ class Transport:
     def buffered(self) -> np.ndarray:
         """Bytes held by each node (N,)."""
         c = self._chunks
-        return np.bincount(c[_HOLDER], weights=c[_BYTES], minlength=self.n_nodes).astype(np.int64)
+        return np.bincount(c[HOLDER], weights=c[BYTES], minlength=self.n_nodes).astype(np.int64)
 
     @property
     def buffered_bytes(self) -> int:
-        return int(np.add.reduce(self._chunks[_BYTES]))
+        return int(np.add.reduce(self._chunks[BYTES]))
 
     def ledger(self) -> dict[str, object]:
         """Totals in bytes: generated, delivered, buffered, dropped by reason."""
@@ -471,13 +438,6 @@ class Transport:
             "created_s": s[0, :n],
             "delivered_s": s[1, :n],
         }
-
-    def _record(self, rows: np.ndarray, n_bytes: np.ndarray, t_s: float) -> None:
-        """Log `n_bytes` (k,) of chunks `rows` (k,) as delivered at t_s (the chunks keep them)."""
-        if rows.size:
-            who = self._chunks[_WHO].take(rows, axis=1)
-            self._log_delivered(who, n_bytes, self._created[rows], t_s)
-            self.delivered_bytes += int(np.add.reduce(n_bytes))
 
     def _log_delivered(
         self, who: np.ndarray, n_bytes: np.ndarray, created: np.ndarray | float, t_s: float
@@ -509,15 +469,6 @@ class Transport:
         """Add chunks (5, k) (rows as `_chunks`) created at `created` (k,) after the others."""
         self._chunks = np.concatenate([self._chunks, chunks], axis=1)
         self._created = np.concatenate([self._created, created])
-
-    def _split(self, rows: np.ndarray, holder: np.ndarray, n_bytes: np.ndarray) -> None:
-        """Move n_bytes (k,) of chunks `rows` (k,) (less than each holds) into new chunks at
-        `holder` (k,), appended in that order."""
-        self._chunks[_BYTES][rows] -= n_bytes
-        new = self._chunks.take(rows, axis=1)
-        new[_HOLDER] = holder
-        new[_BYTES] = n_bytes
-        self._append(new, self._created[rows])
 
     # ---- traffic in ------------------------------------------------------------------------
     def generate(
@@ -591,10 +542,10 @@ class Transport:
             raise ConfigError("radio.fail", nodes.tolist(), f"node indices in [0, {self.n_nodes})")
         self.alive[nodes] = False
         c = self._chunks
-        at_dead = ~self.alive[c[_HOLDER]]
-        self.dropped_bytes["node_failed"] += int(c[_BYTES][at_dead].sum())
-        to_dead = ~at_dead & ~self.alive[c[_DST]]
-        self.dropped_bytes["destination_failed"] += int(c[_BYTES][to_dead].sum())
+        at_dead = ~self.alive[c[HOLDER]]
+        self.dropped_bytes["node_failed"] += int(c[BYTES][at_dead].sum())
+        to_dead = ~at_dead & ~self.alive[c[DST]]
+        self.dropped_bytes["destination_failed"] += int(c[BYTES][to_dead].sum())
         self._keep(~(at_dead | to_dead))
 
     # ---- one interval ----------------------------------------------------------------------
@@ -616,192 +567,14 @@ class Transport:
             )
         if self._chunks.shape[1] == 0 or dt_s == 0 or int(np.maximum.reduce(depth)) <= 0:
             return
-        parent = routes.next_hop
-        t_end = float(t_s + dt_s)
-        budget = _tree_budgets(links, parent, dt_s)
         free = self.capacity_bytes - self.buffered()
-        downlink = self._chunks[_DST] != self.base
-        ctx = _StepContext(
-            depth, parent, None, budget, free, t_end, downlink=bool(np.count_nonzero(downlink))
+        budget = _tree_budgets(links, routes.next_hop, dt_s)
+        self._chunks, self._created, who, n_bytes, created = interval(
+            self._chunks, self._created, depth, routes.next_hop, budget, free, self.base
         )
-        if ctx.downlink:
-            par_self = np.where(parent >= 0, parent, np.arange(n))
-            lift = [par_self]
-            while (1 << len(lift)) <= int(depth.max()):
-                lift.append(lift[-1][lift[-1]])
-            ctx.lift = lift
-            # downlink first: commands are small and urgent
-            rows = downlink.nonzero()[0]
-            while rows.size:
-                rows = self._downlink_wave(rows, ctx)
-        # Waves: first every node sends what it already holds (a relay's queue is served in
-        # order, so data waiting at a relay goes before data arriving during the interval); then
-        # what arrived moves on over links with budget left, and so on. Under load a wave or two
-        # settles the interval; a lone message crosses one hop per wave.
-        rows = np.arange(self._chunks.shape[1])
-        while rows.size:
-            if rows.size == 1 and self._chunks[_DST, rows[0]] == self.base:
-                # one chunk left in motion: nothing competes with it any more, so follow it
-                # hop by hop in Python rather than one numpy wave per hop (same rules)
-                self._lone_uplink(int(rows[0]), ctx)
-                break
-            rows = self._uplink_wave(rows, ctx)
-        self._compact()
-
-    def _lone_uplink(self, r: int, ctx: _StepContext) -> None:
-        """`_uplink_wave` for a single uplink chunk, repeated until it stops."""
-        while True:
-            v = int(self._chunks[_HOLDER, r])
-            b = int(self._chunks[_BYTES, r])
-            if ctx.depth[v] < 1 or b <= 0:
-                return
-            send = min(b, int(ctx.budget[v]))
-            nxt = int(ctx.parent[v])
-            final = nxt == self.base
-            if not final:
-                send = min(send, int(ctx.free[nxt]))
-            if send <= 0:
-                return
-            ctx.budget[v] -= send
-            ctx.free[v] += send
-            if final:
-                self._record(np.array([r]), np.array([send]), ctx.t_end)
-                self._chunks[_BYTES, r] -= send
-                return
-            ctx.free[nxt] -= send
-            if send == b:
-                self._chunks[_HOLDER, r] = nxt
-            else:
-                self._split(np.array([r]), np.array([nxt]), np.array([send]))
-                r = self._chunks.shape[1] - 1
-
-    def _on_path_to_dst(self, rows: np.ndarray, ctx: _StepContext) -> np.ndarray:
-        """For downlink rows: is the holder an ancestor of the destination?"""
-        dst = self._chunks[_DST][rows]
-        holder = self._chunks[_HOLDER][rows]
-        dd = ctx.depth[dst]
-        hd = ctx.depth[holder]
-        ok = (dd > hd) & (hd >= 0)
-        out = np.zeros(rows.size, bool)
-        if np.count_nonzero(ok):
-            anc = _ancestors(ctx.lift, dst[ok], dd[ok] - hd[ok])
-            out[ok] = anc == holder[ok]
-        return out
-
-    def _downlink_wave(self, rows: np.ndarray, ctx: _StepContext) -> np.ndarray:
-        rows = rows[self._on_path_to_dst(rows, ctx)]
-        if rows.size == 0:
-            return rows
-        dst = self._chunks[_DST][rows]
-        hops_left = ctx.depth[dst] - ctx.depth[self._chunks[_HOLDER][rows]] - 1
-        nxt = _ancestors(ctx.lift, dst, hops_left)
-        return self._move(rows, nxt, nxt, ctx, from_link=False)
-
-    def _uplink_wave(self, rows: np.ndarray, ctx: _StepContext) -> np.ndarray:
-        holder = self._chunks[_HOLDER][rows]
-        # only links with budget left can move anything (only a tree link, from a node at
-        # depth >= 1 to its parent, has any)
-        up = ctx.budget[holder] > 0
-        if ctx.downlink:
-            dst = self._chunks[_DST][rows]
-            down = dst != self.base
-            if np.count_nonzero(down):
-                # downlink data off its destination's branch climbs until it is on it; data for
-                # an unreachable destination waits where it is
-                dr = rows[down]
-                up[down] &= (ctx.depth[dst[down]] >= 0) & ~self._on_path_to_dst(dr, ctx)
-        sel = up.nonzero()[0]
-        if sel.size == 0:
-            return sel
-        holder = holder[sel]
-        return self._move(rows[sel], ctx.parent[holder], holder, ctx, from_link=True)
-
-    def _move(
-        self,
-        rows: np.ndarray,
-        nxt: np.ndarray,
-        link: np.ndarray,
-        ctx: _StepContext,
-        from_link: bool,
-    ) -> np.ndarray:
-        """Send rows' bytes to nxt over `link` (child index), oldest first, within budgets.
-
-        ``from_link``: the holder is the link's child (uplink), so the sender's freed buffer
-        equals the link's spent budget. Returns the rows that arrived at a relay (not their
-        destination) and may move on.
-        """
-        budget, free = ctx.budget, ctx.free
-        c, created = self._chunks, self._created
-        order = np.lexsort((c[_ID][rows], created[rows], link))
-        rows, nxt, link = rows[order], nxt[order], link[order]
-        final = nxt == c[_DST][rows]
-        b = c[_BYTES][rows]
-        send = _fifo_fill(link, b, budget[link])
-        # A receiver can be offered more than it can hold only if the whole offer exceeds the
-        # smallest free buffer: the exact per-receiver test runs only then.
-        if int(np.add.reduce(send)) > int(np.minimum.reduce(free)):
-            into_buffer = ~final & (send > 0)
-            want = np.bincount(nxt[into_buffer], weights=send[into_buffer], minlength=self.n_nodes)
-            if (want > free).any():
-                # receivers too full for all that is offered: oldest first per receiver
-                sub = into_buffer.nonzero()[0]
-                o2 = sub[np.lexsort((c[_ID][rows[sub]], created[rows[sub]], nxt[sub]))]
-                send[o2] = _fifo_fill(nxt[o2], send[o2], free[nxt[o2]])
-        moved = send > 0
-        if not np.count_nonzero(moved):
-            return np.zeros(0, np.int64)
-        n = self.n_nodes
-        spent = np.bincount(link, weights=send, minlength=n).astype(np.int64)
-        budget -= spent
-        # bytes into relays' buffers (adding 0 for the rest leaves every sum exact)
-        free -= np.bincount(nxt, weights=np.where(final, 0, send), minlength=n).astype(np.int64)
-        if from_link:
-            free += spent
-        else:
-            free += np.bincount(c[_HOLDER][rows], weights=send, minlength=n).astype(np.int64)
-        delivered = final & moved
-        if np.count_nonzero(delivered):
-            rd, sd = rows[delivered], send[delivered]
-            self._record(rd, sd, ctx.t_end)
-            c[_BYTES][rd] -= sd
-        recv = moved ^ delivered  # moved into a relay's buffer
-        whole = recv & (send == b)
-        arrived = rows[whole]
-        c[_HOLDER][arrived] = nxt[whole]
-        part = recv ^ whole  # the rest of what was received: send < b (send never exceeds b)
-        if np.count_nonzero(part):
-            first_new = c.shape[1]
-            self._split(rows[part], nxt[part], send[part])
-            arrived = np.concatenate([arrived, np.arange(first_new, self._chunks.shape[1])])
-        return arrived
-
-    def _compact(self) -> None:
-        """Drop empty chunks and merge chunks of one message at one node.
-
-        After a merge the chunks are in (message, holder) order, as `np.unique` would leave
-        them; this does its work (a sort of the keys) without its overheads. The chunks that
-        share a key differ in their bytes alone (a message's chunks share its id, source,
-        destination and creation time), so the order among them, which an unstable sort may
-        change, makes no difference.
-        """
-        keep = self._chunks[_BYTES] > 0
-        if np.count_nonzero(keep) < keep.size:
-            self._keep(keep)
-        c = self._chunks
-        if c.shape[1] < 2:
-            return
-        key = c[_ID] * self.n_nodes + c[_HOLDER]
-        order = key.argsort()
-        key = key[order]
-        first = np.empty(key.size, bool)
-        first[0] = True
-        np.not_equal(key[1:], key[:-1], out=first[1:])
-        starts = first.nonzero()[0]
-        if starts.size == key.size:
-            return
-        total = np.add.reduceat(c[_BYTES][order], starts)
-        self._keep(order[starts])
-        self._chunks[_BYTES] = total
+        if n_bytes.size:
+            self._log_delivered(who, n_bytes, created, float(t_s + dt_s))
+            self.delivered_bytes += int(np.add.reduce(n_bytes))
 
 
 def _int64_rows(*values: object) -> np.ndarray:
@@ -829,16 +602,3 @@ def _tree_budgets(links: Links, parent: np.ndarray, dt_s: float) -> np.ndarray:
         m = parent[b] == a
         budget[b[m]] = cap[m]
     return budget
-
-
-def _fifo_fill(group: np.ndarray, b: np.ndarray, cap: np.ndarray) -> np.ndarray:
-    """Bytes of each item that fit, filling each group's `cap` in order (rows sorted by group).
-
-    Integer bytes, so any grouping of the sums is exact: the bytes ahead of an item are the
-    running total before it minus the running total before its group's first item.
-    """
-    if b.size == 0:
-        return np.zeros(0, np.int64)
-    before = b.cumsum() - b
-    start = group.searchsorted(group)  # first row of each item's group
-    return np.minimum(np.maximum(cap - (before - before[start]), 0), b)

@@ -397,30 +397,25 @@ def test_bytes_conserved_on_random_graphs_with_uneven_links(case, metric):
     run_rounds(case, metric, check)
 
 
-def _waves_only(self: Transport, r: int, ctx: object) -> None:
-    rows = np.array([r])
-    while rows.size:
-        rows = self._uplink_wave(rows, ctx)
-
-
-def _outcome(tr: Transport) -> tuple:
+def test_waves_serve_the_relay_queue_first_and_split_at_a_full_receiver():
+    # chain 0 - 1 - 2, 1000 B per link per interval, 1000 B buffers. The relay holds A (600 B,
+    # older); the source sends B (800 B). Wave 1: A leaves the relay for the base while B
+    # enters the relay, but only the 400 B the relay had free at the start of the wave (it
+    # receives before it forwards): B splits. Wave 2: B's part at the relay goes on to the
+    # base within the 400 B left on that link; the rest of B waits at the source.
+    links = disk_los(np.array([[0, 0, 0], [20, 0, 0], [40, 0, 0]], float), None,
+                     rate_bps=8000.0)  # fmt: skip
+    r = routes_to_base(links)
+    tr = Transport(3, 1000)
+    tr.generate(1, 600, t_s=0.0)
+    tr.generate(2, 800, t_s=0.5)
+    tr.step(links, r, 1.0, 1.0)
     d = tr.delivered()
-    key = np.lexsort((d["bytes"], d["delivered_s"], d["msg_id"]))
-    return tr.ledger(), tr.buffered().tolist(), {k: v[key].tolist() for k, v in d.items()}
-
-
-@settings(max_examples=100, deadline=None)
-@given(case=graph_traffic())
-def test_lone_chunk_fast_path_equals_waves(case):
-    # the single-chunk shortcut must move exactly what the general waves would
-    fast = _outcome(run_rounds(case))
-    saved = Transport._lone_uplink
-    Transport._lone_uplink = _waves_only
-    try:
-        slow = _outcome(run_rounds(case))
-    finally:
-        Transport._lone_uplink = saved
-    assert fast == slow
+    assert d["msg_id"].tolist() == [0, 1] and d["bytes"].tolist() == [600, 400]
+    assert d["delivered_s"].tolist() == [2.0, 2.0] and d["created_s"].tolist() == [0.0, 0.5]
+    assert tr.buffered().tolist() == [0, 0, 400] and tr.conserved()
+    tr.step(links, r, 2.0, 1.0)
+    assert tr.buffered().tolist() == [0, 0, 0] and tr.delivered()["bytes"].tolist()[-1] == 400
 
 
 def test_robot_to_robot_goes_up_to_the_branch_then_down():
