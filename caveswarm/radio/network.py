@@ -567,11 +567,10 @@ class Transport:
             )
         if self._chunks.shape[1] == 0 or dt_s == 0 or int(np.maximum.reduce(depth)) <= 0:
             return
-        free = self.capacity_bytes - self.buffered()
-        budget = _tree_budgets(links, routes.next_hop, dt_s)
         self._chunks, self._created, who, n_bytes, created = interval(
-            self._chunks, self._created, depth, routes.next_hop, budget, free, self.base
-        )
+            self._chunks, self._created, depth, routes.next_hop, links.pairs,
+            links.goodput_bps, float(dt_s), self.capacity_bytes, self.base,
+        )  # fmt: skip
         if n_bytes.size:
             self._log_delivered(who, n_bytes, created, float(t_s + dt_s))
             self.delivered_bytes += int(np.add.reduce(n_bytes))
@@ -589,16 +588,3 @@ def _int64_rows(*values: object) -> np.ndarray:
     for row, a in zip(rows, arrays, strict=True):
         row[...] = a
     return rows
-
-
-def _tree_budgets(links: Links, parent: np.ndarray, dt_s: float) -> np.ndarray:
-    """budget[c]: bytes the tree link (c, parent[c]) may carry in dt_s (0 off the tree) (N,)."""
-    budget = np.zeros(parent.shape[0], np.int64)
-    if links.n_links:
-        a, b = links.pairs[:, 0], links.pairs[:, 1]
-        cap = np.floor(links.goodput_bps * (dt_s / 8.0)).astype(np.int64)
-        m = parent[a] == b
-        budget[a[m]] = cap[m]
-        m = parent[b] == a
-        budget[b[m]] = cap[m]
-    return budget

@@ -32,15 +32,29 @@ ID, SRC, DST, HOLDER, BYTES = range(5)
 
 
 @njit(cache=True, nogil=True)
-def interval(chunks, created, depth, parent, budget, free, base):
-    """Move data for one interval. ``chunks`` (5, K) int64 and ``created`` (K,) float64 (s)
-    are the chunk table; ``depth`` and ``parent`` (N,) the routing tree (links to the base
-    and next hop, -1 off the tree); ``budget`` (N,) the bytes the link (c, parent[c]) may carry;
-    ``free`` (N,) each node's free buffer (bytes). ``budget`` and ``free`` are spent in place.
+def interval(chunks, created, depth, parent, pairs, goodput_bps, dt_s, capacity, base):
+    """Move data for one interval of ``dt_s`` seconds. ``chunks`` (5, K) int64 and
+    ``created`` (K,) float64 (s) are the chunk table; ``depth`` and ``parent`` (N,) the
+    routing tree (links to the base and next hop, -1 off the tree); ``pairs`` (M, 2) and
+    ``goodput_bps`` (M,) the links; ``capacity`` (N,) the nodes' buffers (bytes).
+
+    A tree link (c, parent[c]) may carry floor(goodput dt / 8) bytes in the interval (the
+    others carry nothing); a node's free buffer is its capacity less the bytes it holds.
 
     Returns the new chunk table and creation times, and what was delivered, in the order of
     delivery: (3, R) message id, source and destination; (R,) bytes; (R,) creation times.
     """
+    budget = np.zeros(parent.shape[0], np.int64)
+    for k in range(pairs.shape[0]):
+        a, b = pairs[k, 0], pairs[k, 1]
+        cap = np.int64(np.floor(goodput_bps[k] * (dt_s / 8.0)))
+        if parent[a] == b:
+            budget[a] = cap
+        if parent[b] == a:
+            budget[b] = cap
+    free = capacity.copy()
+    for k in range(chunks.shape[1]):
+        free[chunks[HOLDER, k]] -= chunks[BYTES, k]
     K = chunks.shape[1]
     room = max(2 * K, 16)
     c = np.empty((5, room), np.int64)
