@@ -33,11 +33,12 @@ _UP /= np.linalg.norm(_UP)
 # Centreline graph nodes are this far apart (metres); the passages keep the full resolution.
 GRAPH_STEP_M = 5.0
 # Points per block of a `clearance` query: bounds the temporaries of the big-face test.
-_CLEARANCE_BLOCK = 4096
 # The plan grid of nearest-sample candidates: cell size (m), how far it reaches beyond the
 # samples (m, per axis; points further out go to the KD-tree), and the batch size from
 # which a lookup in it beats the tree's wrapper.
 _GRID_CELL_M = 1.0
+# Side (m) of the cells of the face grid that nearest-surface queries search (`Cave._surface`).
+_FACE_CELL_M = 0.5
 _GRID_REACH_M = 4.0
 
 
@@ -107,39 +108,30 @@ class Cave:
     def _surface(self) -> dict[str, np.ndarray | cKDTree | float]:
         """Search structures for exact nearest-surface queries.
 
-        Any upper bound d0 on the distance (the nearest vertex's, the faces around it, or the
-        cap of a capped query) bounds the search: the closest point lies on a face whose
-        centroid is within d0 plus that face's circumradius.
-        Small faces are found with a KD-tree over their centroids; the few large ones (end
-        caps, the shaft's lid, slivers of the unions) by a bounding-sphere test. Each face's
-        plane (unit normal, offset; zero for degenerate faces) gives a cheap lower bound on
-        the distance to it, which culls most candidates before the exact test.
+        A uniform grid of _FACE_CELL_M cells lists every face whose bounding box meets the
+        cell (sorted cell numbers `keys`, CSR `starts` into `faces`): the faces within a
+        distance b of a point are all listed in the cells that the box [p - b, p + b] meets.
+        b is the cap of a capped query, or the exact distance to the faces around the
+        nearest vertex (`vertices`, incidence `inc_start`/`inc`). Each face's plane (unit
+        normal, offset; zero for degenerate faces) gives a cheap lower bound on the distance
+        to it, which culls most candidates before the exact test.
         """
-        tri = self.mesh.triangles
-        centroid = tri.mean(axis=1)
-        radius = np.linalg.norm(tri - centroid[:, None, :], axis=2).max(axis=1)
-        # The 1 % largest faces go to the bounding-sphere test, so the ball around each point
-        # (its distance bound plus the largest small-face radius) stays small.
-        small = radius <= 1.05 * np.quantile(radius, 0.99)
-        idx_small = np.flatnonzero(small)
+        tri = np.ascontiguousarray(self.mesh.triangles)
         faces = self.mesh.faces
         order = np.argsort(faces.ravel(), kind="stable")
         counts = np.bincount(faces.ravel(), minlength=len(self.mesh.vertices))
         normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
         length = np.linalg.norm(normal, axis=1, keepdims=True)
         normal = np.divide(normal, length, out=np.zeros_like(normal), where=length > 0.0)
+        h = _FACE_CELL_M
+        origin = tri.reshape(-1, 3).min(axis=0) - h
+        dims = np.floor((tri.reshape(-1, 3).max(axis=0) + h - origin) / h).astype(np.int64) + 1
+        keys, starts, cell_faces = _face_grid(tri, origin, h, dims)
         return {"vertices": cKDTree(self.mesh.vertices),
                 "inc_start": np.concatenate([[0], np.cumsum(counts)]), "inc": order // 3,
-                "centroids": cKDTree(centroid[idx_small]), "small": idx_small,
-                "r_small": float(radius[idx_small].max(initial=0.0)),
-                "big": np.flatnonzero(~small), "c_big": centroid[~small], "r_big": radius[~small],
-                # (3, B): a gather of some big faces' centroids gives contiguous coordinates.
-                "c_big_t": np.ascontiguousarray(centroid[~small].T),
-                # The big faces by centroid x, for the window that `_near_big_faces` cuts.
-                "big_by_x": np.argsort(centroid[~small, 0], kind="stable"),
-                "big_x": np.sort(centroid[~small, 0]),
-                "r_big_max": float(radius[~small].max(initial=0.0)),
-                "normal": normal, "offset": np.einsum("ij,ij->i", normal, tri[:, 0]),
+                "origin": origin, "dims": dims, "keys": keys, "starts": starts,
+                "faces": cell_faces, "normal": normal,
+                "offset": np.einsum("ij,ij->i", normal, tri[:, 0]),
                 # mesh.triangles re-validates trimesh's cache (tens of µs) on every access.
                 "triangles": tri}
 
@@ -323,108 +315,30 @@ class Cave:
         """Signed distance (m) to the nearest cave surface: positive inside the free space.
 
         Exact: point-to-triangle distances over every face that can hold the closest point
-        (see `_surface`), not an approximation from nearby vertices. With `upto` (m, scalar or
-        per point) distances beyond it come back as `upto`: enough to test a clearance, and
-        much faster far from the walls.
+        (see `_surface`), not an approximation from nearby vertices. With `upto` (m, >= 0,
+        scalar or per point) distances beyond it come back as `upto`: enough to test a
+        clearance, and much faster far from the walls.
         """
         pts = np.asarray(points, np.float64).reshape(-1, 3)
-        cap = None if upto is None else np.broadcast_to(np.asarray(upto, np.float64),
-                                                        (len(pts),))
-        if len(pts) <= _CLEARANCE_BLOCK:  # the usual case: a handful of points
-            out = self._distance(pts, cap)
+        if np.count_nonzero(np.isfinite(pts)) < pts.size:
+            raise ConfigError("clearance.points", "non-finite", "all coordinates must be finite")
+        s = self._surface
+        if upto is None:  # the bound: the exact distance to the faces around the nearest vertex
+            _, v = s["vertices"].query(pts)
+            best = _incident_dist2(pts, v, s["inc_start"], s["inc"], s["triangles"])
+            reach = np.sqrt(best)
         else:
-            out = np.empty(len(pts))
-            for lo in range(0, len(pts), _CLEARANCE_BLOCK):
-                sl = slice(lo, lo + _CLEARANCE_BLOCK)
-                out[sl] = self._distance(pts[sl], None if cap is None else cap[sl])
+            cap = np.broadcast_to(np.asarray(upto, np.float64), (len(pts),))
+            if np.count_nonzero(cap >= 0.0) < cap.size:
+                raise ConfigError("clearance.upto", upto, "must be >= 0 m (and not NaN)")
+            best = cap * cap
+            reach = cap
+        out = np.sqrt(_grid_dist2(
+            pts, np.ascontiguousarray(best), np.ascontiguousarray(reach), s["origin"],
+            _FACE_CELL_M, s["dims"], s["keys"], s["starts"], s["faces"], s["triangles"],
+            s["normal"], s["offset"],
+        ))  # fmt: skip
         return np.where(self.contains(pts), out, -out)
-
-    def _distance(self, p: np.ndarray, cap: np.ndarray | None) -> np.ndarray:
-        """Unsigned distance to the surface, capped at `cap` (see `clearance` and `_surface`).
-
-        The search ball has radius b + r_small around each point, b an upper bound on the
-        distance: the cap, or without one the exact distance to the faces around the nearest
-        vertex. Any such b gives the same answer,
-        min(cap, nearest candidate), since every face within b of the point is a candidate;
-        the plane test then drops candidates that cannot be the nearest.
-        """
-        s = self._surface
-        if cap is None:  # tighten: a search ball of the vertex distance can be large
-            _, v = s["vertices"].query(p)
-            bound = self._incident_distance(p, v)
-            best = np.full(len(p), np.inf)
-            reach = bound
-        else:  # the cap is the bound: a nearest-vertex query far from the walls costs more
-            # than the few extra candidates it would save near them
-            bound = cap
-            best = cap ** 2
-            reach = np.abs(cap)  # the answer is at most this
-        lists = s["centroids"].query_ball_point(p, bound + s["r_small"] + 1e-9)
-        counts = np.fromiter(map(len, lists), np.int64, len(lists))
-        owner = np.repeat(np.arange(len(p)), counts)
-        cand = s["small"][np.fromiter(itertools.chain.from_iterable(lists), np.int64,
-                                      owner.size)]
-        if s["big"].size:
-            bi, bj = self._near_big_faces(p, bound)
-            if bi.size:
-                owner = np.concatenate([owner, bi])
-                cand = np.concatenate([cand, s["big"][bj]])
-        if owner.size:
-            # No face is nearer than its plane: a face whose plane lies beyond `reach` cannot
-            # change the answer. The slack (1e-9 m, relative far from the origin) covers the
-            # rounding of both distances, so dropping it leaves the result bitwise the same.
-            # (take: row gathers several times cheaper than fancy indexing)
-            plane = np.abs(np.einsum("ij,ij->i", s["normal"].take(cand, axis=0),
-                                     p.take(owner, axis=0)) - s["offset"][cand])
-            a = np.abs(p)  # (its max over rows is exact whichever way it is taken)
-            slack = 1e-9 * (1.0 + np.maximum(np.maximum(a[:, 0], a[:, 1]), a[:, 2]))
-            keep = plane <= (reach + slack)[owner]
-            owner, cand = owner[keep], cand[keep]
-        if owner.size:  # (else no face lies within reach: the cap is the answer)
-            tri = s["triangles"].take(cand, axis=0)
-            np.minimum.at(best, owner, _point_triangle_dist2(p.take(owner, axis=0), tri))
-        return np.sqrt(best)
-
-    def _near_big_faces(self, p: np.ndarray, bound: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(point, big face) pairs (as indices into p and s["big"], point-major, faces in
-        order) whose bounding sphere comes within bound + 1e-9 of the point.
-
-        The sphere test runs only over the big faces whose centroid x lies within reach of the
-        points' x: a sphere of radius r centred dx away in x is at least |dx| - r away, so no
-        other face can pass it (the 1e-6 m margin dwarfs the rounding of the test). The pairs
-        are those of the test over every big face, in the same order. NaN points or bounds
-        pass no test (fmin/fmax skip them, so they leave the window of the others alone).
-        """
-        s = self._surface
-        if not len(p):
-            return np.zeros(0, np.int64), np.zeros(0, np.int64)
-        reach = np.fmax(np.fmax.reduce(bound), 0.0) + s["r_big_max"] + 1e-6
-        x = p[:, 0]
-        lo, hi = np.searchsorted(s["big_x"], (np.fmin.reduce(x) - reach, np.fmax.reduce(x) + reach))
-        if lo >= hi:  # (NaN limits give an empty window too)
-            return np.zeros(0, np.int64), np.zeros(0, np.int64)
-        j = np.sort(s["big_by_x"][lo:hi])
-        c = s["c_big_t"].take(j, axis=1)
-        dx, dy, dz = p[:, 0:1] - c[0], p[:, 1:2] - c[1], p[:, 2:3] - c[2]
-        # = np.linalg.norm(p[:, None] - c_big, axis=2) - r_big: the same sum ((x + y) + z,
-        # the order np.add.reduce takes over an axis of 3), faster over separate coordinates.
-        gap = np.sqrt(dx * dx + dy * dy + dz * dz) - s["r_big"][j]
-        bi, k = np.nonzero(gap <= bound[:, None] + 1e-9)
-        return bi, j[k]
-
-    def _incident_distance(self, p: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Exact distance from each point to the faces around its nearest vertex: an upper
-        bound on its distance to the surface, tight enough to keep the search small."""
-        s = self._surface
-        lo, hi = s["inc_start"][v], s["inc_start"][v + 1]
-        n = hi - lo
-        owner = np.repeat(np.arange(len(p)), n)
-        pos = np.arange(owner.size) - np.repeat(np.cumsum(n) - n, n)
-        faces = s["inc"][np.repeat(lo, n) + pos]
-        best = np.full(len(p), np.inf)
-        tri = s["triangles"].take(faces, axis=0)
-        np.minimum.at(best, owner, _point_triangle_dist2(p.take(owner, axis=0), tri))
-        return np.sqrt(best)
 
     def occluded(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """True where the segment a->b is blocked by the cave (line of sight), (N,)."""
@@ -561,50 +475,146 @@ def _rows(v: np.ndarray, n: int) -> np.ndarray:
     return np.repeat(v[None, :], n, axis=0)
 
 
-def _point_triangle_dist2(p: np.ndarray, tri: np.ndarray) -> np.ndarray:
-    """Squared distance from points p (..., 3) to triangles tri (..., 3, 3), fully vectorised.
+@njit(cache=True, nogil=True)
+def _dot3(ax, ay, az, bx, by, bz):
+    """a . b, summed (x + z) + y: the order numpy's einsum takes over an axis of 3 (the
+    point-triangle distances were computed by it)."""
+    return (ax * bx + az * bz) + ay * by
 
-    Ericson, Real-Time Collision Detection (2005), 5.1.5: closest point on a triangle by
-    Voronoi regions, written over arrays with masks instead of branches.
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _triangle_dist2(px, py, pz, t):
+    """Squared distance from point p to triangle t (3, 3) (inf if not finite).
+
+    Ericson, Real-Time Collision Detection (2005), 5.1.5: the closest point on a triangle
+    by its Voronoi regions (vertex, edge, interior), tested in that order.
     """
-    a, b, c = tri[..., 0, :], tri[..., 1, :], tri[..., 2, :]
-    ab, ac, ap = b - a, c - a, p - a
-    d1 = np.einsum("...i,...i", ab, ap)
-    d2 = np.einsum("...i,...i", ac, ap)
-    bp = p - b
-    d3 = np.einsum("...i,...i", ab, bp)
-    d4 = np.einsum("...i,...i", ac, bp)
-    cp = p - c
-    d5 = np.einsum("...i,...i", ab, cp)
-    d6 = np.einsum("...i,...i", ac, cp)
+    ax, ay, az = t[0, 0], t[0, 1], t[0, 2]
+    bx, by, bz = t[1, 0], t[1, 1], t[1, 2]
+    cx, cy, cz = t[2, 0], t[2, 1], t[2, 2]
+    abx, aby, abz = bx - ax, by - ay, bz - az
+    acx, acy, acz = cx - ax, cy - ay, cz - az
+    d1 = _dot3(abx, aby, abz, px - ax, py - ay, pz - az)
+    d2 = _dot3(acx, acy, acz, px - ax, py - ay, pz - az)
+    d3 = _dot3(abx, aby, abz, px - bx, py - by, pz - bz)
+    d4 = _dot3(acx, acy, acz, px - bx, py - by, pz - bz)
+    d5 = _dot3(abx, aby, abz, px - cx, py - cy, pz - cz)
+    d6 = _dot3(acx, acy, acz, px - cx, py - cy, pz - cz)
     va = d3 * d6 - d5 * d4
     vb = d5 * d2 - d1 * d6
     vc = d1 * d4 - d3 * d2
-    with np.errstate(divide="ignore", invalid="ignore"):
+    if d1 <= 0 and d2 <= 0:
+        qx, qy, qz = ax, ay, az
+    elif d3 >= 0 and d4 <= d3:
+        qx, qy, qz = bx, by, bz
+    elif d6 >= 0 and d5 <= d6:
+        qx, qy, qz = cx, cy, cz
+    elif vc <= 0 and d1 >= 0 and d3 <= 0:
+        s = d1 / (d1 - d3)
+        qx, qy, qz = ax + s * abx, ay + s * aby, az + s * abz
+    elif vb <= 0 and d2 >= 0 and d6 <= 0:
+        s = d2 / (d2 - d6)
+        qx, qy, qz = ax + s * acx, ay + s * acy, az + s * acz
+    elif va <= 0 and (d4 - d3) >= 0 and (d5 - d6) >= 0:
+        s = (d4 - d3) / ((d4 - d3) + (d5 - d6))
+        qx, qy, qz = bx + s * (cx - bx), by + s * (cy - by), bz + s * (cz - bz)
+    else:
         denom = va + vb + vc
         v = vb / denom
         w = vc / denom
-        closest = a + v[..., None] * ab + w[..., None] * ac  # interior
-        # Edge regions.
-        t_ab = d1 / (d1 - d3)
-        t_ac = d2 / (d2 - d6)
-        t_bc = (d4 - d3) / ((d4 - d3) + (d5 - d6))
-    on_ab = (vc <= 0) & (d1 >= 0) & (d3 <= 0)
-    on_ac = (vb <= 0) & (d2 >= 0) & (d6 <= 0)
-    on_bc = (va <= 0) & ((d4 - d3) >= 0) & ((d5 - d6) >= 0)
-    closest = np.where(on_bc[..., None], b + t_bc[..., None] * (c - b), closest)
-    closest = np.where(on_ac[..., None], a + t_ac[..., None] * ac, closest)
-    closest = np.where(on_ab[..., None], a + t_ab[..., None] * ab, closest)
-    # Vertex regions.
-    at_a = (d1 <= 0) & (d2 <= 0)
-    at_b = (d3 >= 0) & (d4 <= d3)
-    at_c = (d6 >= 0) & (d5 <= d6)
-    closest = np.where(at_c[..., None], c, closest)
-    closest = np.where(at_b[..., None], b, closest)
-    closest = np.where(at_a[..., None], a, closest)
-    diff = p - closest
-    out = np.einsum("...i,...i", diff, diff)
-    return np.where(np.isfinite(out), out, np.inf)
+        qx, qy, qz = ax + v * abx + w * acx, ay + v * aby + w * acy, az + v * abz + w * acz
+    dx, dy, dz = px - qx, py - qy, pz - qz
+    out = _dot3(dx, dy, dz, dx, dy, dz)
+    return out if np.isfinite(out) else np.inf
+
+
+@njit(cache=True, nogil=True)
+def _face_grid(tri, origin, h, dims):
+    """The `Cave._surface` grid: every face listed in each cell of side h (origin, dims
+    cells per axis) that its bounding box meets. Returns the occupied cells' numbers
+    (ix ny + iy) nz + iz, sorted, CSR starts, and the faces of each cell."""
+    F = tri.shape[0]
+    lo = np.empty((F, 3), np.int64)
+    hi = np.empty((F, 3), np.int64)
+    count = 0
+    for f in range(F):
+        for k in range(3):
+            mn = min(tri[f, 0, k], min(tri[f, 1, k], tri[f, 2, k]))
+            mx = max(tri[f, 0, k], max(tri[f, 1, k], tri[f, 2, k]))
+            lo[f, k] = np.int64(np.floor((mn - origin[k]) / h))
+            hi[f, k] = np.int64(np.floor((mx - origin[k]) / h))
+        count += (hi[f, 0] - lo[f, 0] + 1) * (hi[f, 1] - lo[f, 1] + 1) * (hi[f, 2] - lo[f, 2] + 1)
+    key = np.empty(count, np.int64)
+    face = np.empty(count, np.int64)
+    m = 0
+    for f in range(F):
+        for ix in range(lo[f, 0], hi[f, 0] + 1):
+            for iy in range(lo[f, 1], hi[f, 1] + 1):
+                for iz in range(lo[f, 2], hi[f, 2] + 1):
+                    key[m] = (ix * dims[1] + iy) * dims[2] + iz
+                    face[m] = f
+                    m += 1
+    order = np.argsort(key, kind="mergesort")
+    key, face = key[order], face[order]
+    first = np.ones(count, np.bool_)
+    first[1:] = key[1:] != key[:-1]
+    at = np.flatnonzero(first)
+    starts = np.empty(at.size + 1, np.int64)
+    starts[:-1] = at
+    starts[-1] = count
+    return key[at], starts, face
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _grid_dist2(p, best, reach, origin, h, dims, keys, starts, faces, tri, normal, offset):
+    """Squared distance (N,) from each point to the nearest face within `reach` of it, or
+    `best` if that is less (the cap's square, or the distance bound's): the minimum over
+    the faces listed in the grid cells the box [p - reach, p + reach] meets, which include
+    every face within reach. A face whose plane lies beyond the best distance so far cannot
+    be the nearest; the slack (1e-9 m, relative far from the origin) covers the rounding of
+    both distances, so skipping those faces leaves the result bitwise the same."""
+    n = p.shape[0]
+    out = np.empty(n)
+    lo = np.empty(3, np.int64)
+    hi = np.empty(3, np.int64)
+    for i in range(n):
+        px, py, pz = p[i, 0], p[i, 1], p[i, 2]
+        b2 = best[i]
+        r = np.sqrt(b2)
+        slack = 1e-9 * (1.0 + max(abs(px), max(abs(py), abs(pz))))
+        for k in range(3):  # (an infinite reach spans the grid: the clamps keep it inside)
+            lo[k] = np.int64(max(np.floor((p[i, k] - reach[i] - 1e-6 - origin[k]) / h), 0.0))
+            hi[k] = np.int64(min(np.floor((p[i, k] + reach[i] + 1e-6 - origin[k]) / h),
+                                 dims[k] - 1.0))  # fmt: skip
+        for ix in range(lo[0], hi[0] + 1):
+            for iy in range(lo[1], hi[1] + 1):
+                column = (ix * dims[1] + iy) * dims[2]
+                j = np.searchsorted(keys, column + lo[2])
+                while j < keys.size and keys[j] <= column + hi[2]:
+                    for e in range(starts[j], starts[j + 1]):
+                        f = faces[e]
+                        plane = abs(normal[f, 0] * px + normal[f, 1] * py + normal[f, 2] * pz
+                                    - offset[f])  # fmt: skip
+                        if plane > r + slack:
+                            continue
+                        d2 = _triangle_dist2(px, py, pz, tri[f])
+                        if d2 < b2:
+                            b2 = d2
+                            r = np.sqrt(b2)
+                    j += 1
+        out[i] = b2
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _incident_dist2(p, v, inc_start, inc, tri):
+    """Squared distance from each point to the faces around its nearest vertex v: an upper
+    bound on its distance to the surface, tight enough to keep the search small."""
+    out = np.full(p.shape[0], np.inf)
+    for i in range(p.shape[0]):
+        for e in range(inc_start[v[i]], inc_start[v[i] + 1]):
+            out[i] = min(out[i], _triangle_dist2(p[i, 0], p[i, 1], p[i, 2], tri[inc[e]]))
+    return out
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

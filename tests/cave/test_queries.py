@@ -7,6 +7,7 @@ import pytest
 import trimesh
 
 from caveswarm.cave import load_cave
+from caveswarm.errors import ConfigError
 
 
 def _random_points(cave, n, rng, spread=1.5):
@@ -104,25 +105,22 @@ def test_save_and_load_round_trip(tmp_path, rich_cave, suffix):
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
 
 
-def test_big_face_window_gives_the_pairs_of_the_full_sphere_test(rich_cave):
-    """`_near_big_faces` tests only a window of the big faces: the same pairs, in the same
-    order, as the bounding-sphere test over all of them (NaN points and bounds included)."""
-    s = rich_cave._surface
-    rng = np.random.default_rng(7)
-    big = rich_cave.mesh.triangles_center[s["big"]]
-    for n in (1, 3, 7, 40):
-        p = np.concatenate([_random_points(rich_cave, n, rng), big[rng.choice(len(big), n)]
-                            + rng.normal(0, 1.0, (n, 3))])
-        bound = rng.uniform(-0.5, 3.0, len(p))
-        if n == 7:
-            p[2, 1] = np.nan
-            bound[3] = np.nan
-        diff = p[:, None, :] - s["c_big"][None]
-        gap = np.linalg.norm(diff, axis=2) - s["r_big"]
-        ref = np.nonzero(gap <= bound[:, None] + 1e-9)
-        got = rich_cave._near_big_faces(p, bound)
-        for g, r in zip(got, ref, strict=True):
-            np.testing.assert_array_equal(g, r)
+def test_capped_clearance_is_the_distance_or_the_cap(rich_cave):
+    """`clearance(upto=)` (whose grid search looks only as far as the cap) gives the smaller
+    of the distance and the cap, near walls and away from them; an infinite cap gives the
+    uncapped answer bit for bit; bad caps and points raise."""
+    rng = np.random.default_rng(8)
+    q = _random_points(rich_cave, 300, rng, spread=1.0)
+    ref = np.abs(trimesh.proximity.signed_distance(rich_cave.mesh, q))
+    for cap in (rng.uniform(0.0, 2.0, len(q)), 0.3, np.inf):
+        got = np.abs(rich_cave.clearance(q, upto=cap))
+        np.testing.assert_allclose(got, np.minimum(ref, cap), atol=1e-6)
+    np.testing.assert_array_equal(rich_cave.clearance(q, upto=np.inf), rich_cave.clearance(q))
+    for bad in (-0.1, np.nan):
+        with pytest.raises(ConfigError, match="clearance.upto"):
+            rich_cave.clearance(q[:3], upto=bad)
+    with pytest.raises(ConfigError, match="clearance.points"):
+        rich_cave.clearance(np.array([[0.0, np.nan, 0.0]]))
 
 
 def test_faces_up_table_matches_the_per_face_sign(rich_cave):
