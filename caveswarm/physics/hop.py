@@ -465,10 +465,6 @@ _RING_ANG = np.arange(8) * (np.pi / 4.0)
 _RING_COS_SIN = np.array([np.cos(_RING_ANG), np.sin(_RING_ANG)])  # (2, 8)
 _RING_UP = (np.sin(_RING_ANG) > 0.3)[None, :]
 _RING_DOWN = (np.sin(_RING_ANG) < -0.3)[None, :]
-# Cross product a x b by components: a[YZX] * b[ZXY] - a[ZXY] * b[YZX] (numpy's own formula),
-# both products from one gather of each operand: a[YZX ZXY] * b[ZXY YZX].
-_CROSS_A = np.array([1, 2, 0, 2, 0, 1])
-_CROSS_B = np.array([2, 0, 1, 1, 2, 0])
 # Left of a horizontal unit vector u: (-u_y, u_x, u_z = 0).
 _LEFT_PERM = np.array([1, 0, 2])
 _LEFT_SIGN = np.array([-1.0, 1.0, 1.0])
@@ -506,13 +502,6 @@ def _norm3(x: np.ndarray) -> np.ndarray:
     """Euclidean norm over the last axis; the arithmetic of np.linalg.norm(x, axis=-1)
     without its per-call overhead."""
     return np.sqrt(np.add.reduce(x * x, axis=-1))
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b over the last axis (broadcasts): np.cross's own component formula
-    (a_y b_z - a_z b_y, ...) without its per-call overhead."""
-    prod = a[..., _CROSS_A] * b[..., _CROSS_B]
-    return prod[..., :3] - prod[..., 3:]
 
 
 def _any(x: np.ndarray, axis: int) -> np.ndarray:
@@ -1014,34 +1003,78 @@ class HopOutcome:
 
 _DEFAULT_NOISE = HopNoise()  # frozen: one instance serves every call without noise given
 _SQRT3 = float(np.sqrt(3.0))  # the correction's error splits evenly over three axes
-_Z_HAT = np.array([0.0, 0.0, 1.0])
-_X_HAT = np.array([1.0, 0.0, 0.0])
+@njit(cache=True, nogil=True, error_model="numpy")
+def _fly(start, target, v0, t_plan, launch_noise, mcc_noise, g, speed_frac, pointing_rad,
+         mcc_frac, mcc_floor, mid_course, mcc_at_frac):  # fmt: skip
+    """The flights of `execute_hops` (K hops), hop by hop in one compiled pass: landing
+    (K, 3) (m), velocity at landing and actual launch velocity (K, 3) (m/s), correction
+    delta-v (K,) (m/s) and flight time (K,) (s).
 
-
-def _perturb(v: np.ndarray, n: np.ndarray, frac: float, angle: float, floor: float):
-    """v (K,3) with relative magnitude error and perpendicular pointing error, from the
-    standard normals n (K,4)."""
-    speed = _norm3(v)
-    # Two unit vectors perpendicular to v (any basis; pointing error is isotropic about v).
-    moving = speed > 0
-    if _all(moving, 0):  # the usual case (flown hops launch): no row to mask
-        vhat = v / speed[:, None]
-    else:
-        vhat = np.where(moving[:, None], v / np.where(moving, speed, 1.0)[:, None], _Z_HAT)
-    helper = np.where(np.abs(vhat[:, 2:3]) < 0.9, _Z_HAT, _X_HAT)
-    e1 = _cross(vhat, helper)
-    e1 /= _norm3(e1)[:, None]
-    e2 = _cross(vhat, e1)
-    mag = speed * (1.0 + frac * n[:, 0]) + floor * n[:, 3]
-    perp = speed * angle
-    return vhat * mag[:, None] + (e1 * n[:, 1:2] + e2 * n[:, 2:3]) * perp[:, None]
-
-
-def _land_on_plane(p, v, z_plane, g):
-    """Time (K,) to reach z_plane on the descending branch; apex time if it never gets there."""
+    The launch velocity is the planned one perturbed (`_perturb_one`, normals
+    ``launch_noise`` (K, 4)). Ballistic flight in uniform gravity: p(t) = p0 + v t - (g/2) t^2
+    z_hat, landing on the plane of the target height on the descending branch, t = (v_z +
+    sqrt(v_z^2 - 2 g (z_T - z_0))) / g (the apex time where it never gets that high). With
+    ``mid_course``, at ``mcc_at_frac`` of the planned time T_p a burn re-aims at the target for
+    the planned arrival (fixed-time ballistic targeting: v = (p_T - p_c + (g/2) T^2 z_hat) / T,
+    T = T_p - t_c), with an error of 1 sigma = mcc_frac |dv| + mcc_floor split evenly over the
+    three axes (normals ``mcc_noise[:, :3]``)."""
+    K = start.shape[0]
+    land = np.empty((K, 3))
+    v_end = np.empty((K, 3))
+    v_act = np.empty((K, 3))
+    dv_mcc = np.zeros(K)
+    t_total = np.empty(K)
     a = 0.5 * g
-    disc = v[:, 2] ** 2 - 4 * a * (z_plane - p[:, 2])
-    return (v[:, 2] + np.sqrt(np.maximum(disc, 0.0))) / (2 * a)
+    for i in range(K):
+        _perturb_one(v0[i], launch_noise[i], speed_frac, pointing_rad, 0.0, v_act[i])
+        z_t = target[i, 2]
+        if mid_course:
+            tc = mcc_at_frac * t_plan[i]
+            pc = start[i] + v_act[i] * tc
+            pc[2] -= 0.5 * g * (tc * tc)
+            T = np.maximum(t_plan[i] - tc, 1e-9)
+            v_req = (target[i] - pc) / T
+            v_req[2] += 0.5 * g * T
+            vc = v_act[i].copy()
+            vc[2] -= g * tc
+            dv = v_req - vc
+            dv_mcc[i] = np.sqrt((dv[0] * dv[0] + dv[1] * dv[1]) + dv[2] * dv[2])
+            sig = mcc_frac * dv_mcc[i] + mcc_floor
+            v_new = v_req + mcc_noise[i, :3] * (sig / _SQRT3)
+            p, v, t0 = pc, v_new, tc
+        else:
+            p, v, t0 = start[i], v_act[i], 0.0
+        disc = v[2] * v[2] - 4 * a * (z_t - p[2])
+        t = (v[2] + np.sqrt(np.maximum(disc, 0.0))) / (2 * a)
+        for k in range(3):
+            land[i, k] = p[k] + v[k] * t
+            v_end[i, k] = v[k]
+        land[i, 2] -= 0.5 * g * (t * t)
+        v_end[i, 2] -= g * t
+        t_total[i] = t0 + t if mid_course else t
+    return land, v_end, v_act, dv_mcc, t_total
+
+
+@njit(cache=True, nogil=True)
+def _perturb_one(v, n, frac, angle, floor, out):
+    """Velocity v (3,) with a relative magnitude error (1 sigma ``frac``, normal n[0]), plus
+    ``floor`` n[3], and a pointing error perpendicular to it (1 sigma ``angle`` rad per axis,
+    normals n[1], n[2], about any basis: the error is isotropic about v), into out (3,)."""
+    speed = np.sqrt((v[0] * v[0] + v[1] * v[1]) + v[2] * v[2])
+    if speed > 0:
+        vx, vy, vz = v[0] / speed, v[1] / speed, v[2] / speed
+    else:
+        vx, vy, vz = 0.0, 0.0, 1.0
+    hx, hy, hz = (0.0, 0.0, 1.0) if abs(vz) < 0.9 else (1.0, 0.0, 0.0)
+    e1x, e1y, e1z = vy * hz - vz * hy, vz * hx - vx * hz, vx * hy - vy * hx
+    norm = np.sqrt((e1x * e1x + e1y * e1y) + e1z * e1z)
+    e1x, e1y, e1z = e1x / norm, e1y / norm, e1z / norm
+    e2x, e2y, e2z = vy * e1z - vz * e1y, vz * e1x - vx * e1z, vx * e1y - vy * e1x
+    mag = speed * (1.0 + frac * n[0]) + floor * n[3]
+    perp = speed * angle
+    out[0] = vx * mag + (e1x * n[1] + e2x * n[2]) * perp
+    out[1] = vy * mag + (e1y * n[1] + e2y * n[2]) * perp
+    out[2] = vz * mag + (e1z * n[1] + e2z * n[2]) * perp
 
 
 def execute_hops(
@@ -1082,35 +1115,10 @@ def execute_hops(
         tp = np.where(ok, plan.t_flight_s, 0.0)
     # Launch, then correction normals: drawn always, the same stream with or without MCC.
     launch_noise, mcc_noise = rng.standard_normal((2, K, 4))
-    v_act = _perturb(v0p, launch_noise, noise.speed_frac, noise.pointing_rad, 0.0)
-    z_t = plan.target[:, 2]
-    if mid_course:
-        tc = mcc_at_frac * tp
-        pc = plan.start + v_act * tc[:, None]
-        pc[:, 2] -= 0.5 * g * tc**2
-        vc = v_act.copy()
-        vc[:, 2] -= g * tc
-        T = np.maximum(tp - tc, 1e-9)
-        v_req = (plan.target - pc) / T[:, None]
-        v_req[:, 2] += 0.5 * g * T
-        dv_c = v_req - vc
-        dv_mcc = _norm3(dv_c)
-        sig = noise.mcc_frac * dv_mcc + noise.mcc_floor_mps
-        v_new = v_req + mcc_noise[:, :3] * (sig / _SQRT3)[:, None]
-        t2 = _land_on_plane(pc, v_new, z_t, g)
-        land = pc + v_new * t2[:, None]
-        land[:, 2] -= 0.5 * g * t2**2
-        v_end = v_new.copy()
-        v_end[:, 2] -= g * t2
-        t_total = tc + t2
-    else:
-        dv_mcc = np.zeros(K)
-        t1 = _land_on_plane(plan.start, v_act, z_t, g)
-        land = plan.start + v_act * t1[:, None]
-        land[:, 2] -= 0.5 * g * t1**2
-        v_end = v_act.copy()
-        v_end[:, 2] -= g * t1
-        t_total = t1
+    land, v_end, v_act, dv_mcc, t_total = _fly(
+        plan.start, plan.target, v0p, tp, launch_noise, mcc_noise, float(g), noise.speed_frac,
+        noise.pointing_rad, noise.mcc_frac, noise.mcc_floor_mps, mid_course, mcc_at_frac,
+    )  # fmt: skip
     v_land = _norm3(v_end)
     dv_brake, impact = _brake(v_land, cfg)
     dv_launch = _norm3(v_act)
