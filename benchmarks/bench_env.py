@@ -82,13 +82,14 @@ def main() -> None:
             ("fast masks, 30 s tick", {"exact_masks": False, "tick_s": 30.0}),
         ):
             rate = caveswarm_rate(agents, s, r, **kw)
-            target = f">= {TARGET:,.0f}" if agents == 36 else "-"
+            timed = agents == 36 and not kw  # the target: the default env
+            target = f">= {TARGET:,.0f}" if timed else "-"
             rows.append(
                 (
                     f"paper_1km, {agents} agents, {label}",
                     f"{rate:,.0f} /s ({rate / mpe:.2f}x mpe2)",
                     target,
-                    agents != 36 or rate >= TARGET,
+                    not timed or rate >= TARGET,
                 )
             )
             print(f"{rows[-1][0]}: {rows[-1][1]}", flush=True)
