@@ -2,7 +2,7 @@
 
 Targets (issue 4): links + routes for 300 robots < 2 ms per update, 1000 robots < 20 ms;
 transport of one interval for 300 robots < 1 ms. The anchor measured in the same run is the
-same routing done by networkx (what a user would write without `scipy.sparse.csgraph`).
+same routing done by networkx (what a user would write without a compiled search).
 
     python benchmarks/bench_radio.py [--reps 50]
 """
@@ -62,15 +62,15 @@ def main() -> None:
         ms_links = median_ms(lambda pos=pos: disk_los(pos, cave), args.reps)
         g = to_networkx(links)
         ms_nx = median_ms(lambda g=g: nx.single_source_shortest_path(g, 0), args.reps)
-        ms_cs = median_ms(lambda links=links: routes_to_base(links, 0), args.reps)
+        ms_rt = median_ms(lambda links=links: routes_to_base(links, 0), args.reps)
         print(
             f"{f'links + routes, {n} robots':<44} {ms:>8.2f}ms {target:>8.1f}ms  "
             f"{links.n_links} links, {int(r.reachable.sum())} reach Base 0, max "
             f"{int(r.hops.max())} hops; links alone {ms_links:.2f} ms"
         )
         print(
-            f"{f'  routes only: csgraph vs networkx, {n}':<44} {ms_cs:>8.2f}ms {'':>10}  "
-            f"networkx {ms_nx:.2f} ms (anchor, {ms_nx / ms_cs:.1f}x)"
+            f"{f'  routes only: ours vs networkx, {n}':<44} {ms_rt:>8.2f}ms {'':>10}  "
+            f"networkx {ms_nx:.2f} ms (anchor, {ms_nx / ms_rt:.1f}x)"
         )
 
     n = 300
@@ -98,7 +98,7 @@ def main() -> None:
     ms = 1e3 * float(np.median(one_interval.dt[1:]))
     print(
         f"{'transport, one 1 s interval, 300 robots':<44} {ms:>8.2f}ms {1.0:>8.1f}ms  "
-        f"{tr._id.size} chunks buffered, {int(r.hops.max())} levels, "
+        f"{tr._chunks.shape[1]} chunks buffered, {int(r.hops.max())} levels, "
         f"{tr.delivered_bytes / 1e6:.1f} MB delivered so far"
     )
 
@@ -115,7 +115,7 @@ def main() -> None:
     assert c.delivered_bytes == 1000
     print(
         f"{'  light load: 1 message, ' + str(int(r.hops[deepest])) + ' hops, 1 interval':<44} "
-        f"{1e3 * float(np.median(dts)):>8.2f}ms {'':>10}  lone chunk, hop by hop (no target)"
+        f"{1e3 * float(np.median(dts)):>8.2f}ms {'':>10}  one chunk, a wave per hop (no target)"
     )
 
 
