@@ -114,6 +114,8 @@ def _pair_keys(pos: np.ndarray, max_range_m: float, alive: np.ndarray | None) ->
     """Keys i * n + j (i < j), sorted, of the pairs of alive nodes closer than `max_range_m`."""
     n = pos.shape[0]
     live = np.ones(n, bool) if alive is None else np.asarray(alive, dtype=bool)
+    if live.shape != (n,):
+        raise ConfigError("radio.alive", live.shape, f"must have shape ({n},), one per node")
     if n <= _BRUTE_FORCE_NODES:  # a team: every pair is cheaper than building a tree
         return _close_pair_keys(pos, live, max_range_m * max_range_m)
     idx = None  # None: every node takes part, a tree index is a node index

@@ -176,7 +176,7 @@ def routes_to_base(
             np.full(n, np.inf),
         )
     if metric == "hops":
-        next_hop, hops = _fewest_hop_tree(links.pairs, n, base)
+        next_hop, hops = _fewest_hop_tree(_checked_pairs(links), n, base)
         return Routes(base, metric, next_hop, hops, np.where(hops >= 0, hops, np.inf))
     cost, pred = dijkstra(adjacency(links, metric), directed=True, indices=base,
                           return_predecessors=True)  # fmt: skip
@@ -185,6 +185,19 @@ def routes_to_base(
     next_hop[base] = -1
     hops = _tree_depth(np.where(next_hop >= 0, next_hop, 0), base, reach)
     return Routes(base, metric, next_hop, hops, cost)
+
+
+def _checked_pairs(links: Links) -> np.ndarray:
+    """The links' pairs (M, 2) as int64, refused unless every index is a node of the graph:
+    the compiled loops that take them do not check indices."""
+    pairs = np.asarray(links.pairs, np.int64)
+    if pairs.ndim != 2 or pairs.shape[1] != 2:
+        raise ConfigError("radio.links.pairs", pairs.shape, "must have shape (M, 2)")
+    if pairs.size and (int(np.minimum.reduce(pairs, axis=None)) < 0
+                       or int(np.maximum.reduce(pairs, axis=None)) >= links.n_nodes):  # fmt: skip
+        raise ConfigError("radio.links.pairs", "out of range",
+                          f"node indices in [0, {links.n_nodes})")  # fmt: skip
+    return pairs
 
 
 @njit(cache=True, nogil=True)
@@ -568,7 +581,7 @@ class Transport:
         if self._chunks.shape[1] == 0 or dt_s == 0 or int(np.maximum.reduce(depth)) <= 0:
             return
         self._chunks, self._created, who, n_bytes, created = interval(
-            self._chunks, self._created, depth, routes.next_hop, links.pairs,
+            self._chunks, self._created, depth, routes.next_hop, _checked_pairs(links),
             links.goodput_bps, float(dt_s), self.capacity_bytes, self.base,
         )  # fmt: skip
         if n_bytes.size:

@@ -185,6 +185,8 @@ def test_make_link_model_and_bad_input():
         disk_los(_two(1.0), None, range_m=-1.0)
     with pytest.raises(ConfigError):
         disk_los(np.zeros((3, 2)), None)
+    with pytest.raises(ConfigError, match="radio.alive"):
+        disk_los(_two(1.0), None, alive=np.ones(3, bool))
     with pytest.raises(ConfigError):
         LogDistanceParams(nlos="magic")
     assert math.isinf(disk_los(_two(1.0), None).snr_db[0])

@@ -309,6 +309,14 @@ def test_transport_bad_input():
         tr.generate(1, 1.5, 0.0)
     with pytest.raises(ConfigError):
         tr.generate(1, -1, 0.0)
+    # links naming nodes the graph does not have: refused before any compiled loop reads them
+    bad = make_links(3, [(0, 1)])
+    bad = Links(3, np.array([[0, 5]]), bad.dist_m, bad.los, bad.quality, bad.rate_bps)
+    with pytest.raises(ConfigError, match="radio.links.pairs"):
+        routes_to_base(bad)
+    tr.generate(1, 10, 0.0)
+    with pytest.raises(ConfigError, match="radio.links.pairs"):
+        tr.step(bad, routes_to_base(make_links(3, [(0, 1)])), 0.0, 1.0)
 
 
 @st.composite
