@@ -514,11 +514,6 @@ def _all(x: np.ndarray, axis: int) -> np.ndarray:
     return np.logical_and.reduce(x, axis=axis)
 
 
-def _clip(x: np.ndarray, hi: float) -> np.ndarray:
-    """``np.clip(x, 0, hi)`` for x >= +0 or NaN (the same there; it differs only at -0.0)."""
-    return np.minimum(np.maximum(x, 0.0), hi)
-
-
 def _group_starts(hop: np.ndarray) -> np.ndarray:
     """Bool (K,): which rows open a group of ``hop`` (ids in order, each group contiguous)."""
     first = np.empty(len(hop), dtype=bool)
