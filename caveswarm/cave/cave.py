@@ -32,14 +32,12 @@ _UP = np.array([0.0123, 0.0371, 0.99923])
 _UP /= np.linalg.norm(_UP)
 # Centreline graph nodes are this far apart (metres); the passages keep the full resolution.
 GRAPH_STEP_M = 5.0
-# Points per block of a `clearance` query: bounds the temporaries of the big-face test.
-# The plan grid of nearest-sample candidates: cell size (m), how far it reaches beyond the
-# samples (m, per axis; points further out go to the KD-tree), and the batch size from
-# which a lookup in it beats the tree's wrapper.
+# The plan grid of nearest-sample candidates: cell size (m) and how far it reaches beyond the
+# samples (m, per axis; points further out go to the KD-tree).
 _GRID_CELL_M = 1.0
+_GRID_REACH_M = 4.0
 # Side (m) of the cells of the face grid that nearest-surface queries search (`Cave._surface`).
 _FACE_CELL_M = 0.5
-_GRID_REACH_M = 4.0
 
 
 @dataclass(eq=False)
