@@ -70,6 +70,10 @@ _BIG_FACE_M = 1.0
 _MIN_PIXELS = 0.2
 # Numerical slack (normalised image coordinates) on the frame edges.
 _FRAME_TOL = 1e-9
+# The longest edge a face may have, as a fraction of the camera range at the map's coarsest
+# resolution: a face is the map's unit, credited whole from its best part, so coarser faces make
+# a map that is not one (docs/model/mapping.md, "Mesh resolution", for how it was chosen).
+MAX_EDGE_OF_RANGE = 0.5
 
 
 @dataclass(frozen=True)
@@ -131,6 +135,8 @@ class CoverageMap:
         self.max_res_mm2_per_px = float(max_res_mm2_per_px)
         mesh = cave.mesh
         self.triangles: FloatArray = np.asarray(mesh.triangles, dtype=np.float64)
+        self.max_edge_m = face_edge_limit_m(self.rig.camera, self.max_res_mm2_per_px)
+        _check_face_size(self.triangles, self.max_edge_m, self.max_res_mm2_per_px)
         self.centroids: FloatArray = self.triangles.mean(axis=1)
         self.normals: FloatArray = np.asarray(mesh.face_normals, dtype=np.float64)
         self.area_m2: FloatArray = np.asarray(mesh.area_faces, dtype=np.float64)
@@ -302,10 +308,13 @@ class CoverageMap:
         1 cm of a face, where the frame tolerances are no longer small against the range.
         """
         cam = self.rig.camera
-        s = np.maximum(
-            (rho - _FRAME_INSET * self.circumradius_m[faces]) * (1.0 - 1e-9),
-            facing * (1.0 - 1e-6),
-        ) - 1e-9
+        s = (
+            np.maximum(
+                (rho - _FRAME_INSET * self.circumradius_m[faces]) * (1.0 - 1e-9),
+                facing * (1.0 - 1e-6),
+            )
+            - 1e-9
+        )
         s = np.maximum(s, 0.0)
         if self.criterion == "range":
             floor = cam.res_mm2_per_px(s)
@@ -683,6 +692,30 @@ class CoverageMap:
         np.maximum.at(grid, (ai, si), self.best_res_mm2_per_px[sel])
         grid[grid == -np.inf] = np.nan
         return s_edges, a_edges, grid
+
+
+def face_edge_limit_m(camera: CameraModel, max_res_mm2_per_px: float) -> float:
+    """Longest face edge a coverage map at `max_res_mm2_per_px` accepts, m: `MAX_EDGE_OF_RANGE`
+    times the camera range there (inverse of eq. 6)."""
+    return MAX_EDGE_OF_RANGE * float(camera.range_m(max_res_mm2_per_px))
+
+
+def _check_face_size(triangles: FloatArray, limit_m: float, max_res: float) -> None:
+    """Refuse a mesh with any face edge longer than `limit_m` (a loaded .glb, or a boolean
+    library that merged coplanar faces into slabs): the map it would give means nothing."""
+    edges = np.linalg.norm(triangles - np.roll(triangles, 1, axis=1), axis=2).max(axis=1)
+    coarse = edges > limit_m
+    if not coarse.any():
+        return
+    raise ConfigError(
+        "cave.mesh",
+        f"{int(coarse.sum())} of {len(edges)} faces with edges over {limit_m:.2f} m "
+        f"(longest {float(edges.max()):.2f} m)",
+        f"a coverage map at {max_res:g} mm^2/px needs every face edge at most "
+        f"{limit_m:.2f} m ({MAX_EDGE_OF_RANGE:g} x the camera range there); generate the cave "
+        "with a smaller cave.station_step_m or more cave.ring_vertices, or subdivide the mesh "
+        f"(trimesh.remesh.subdivide_to_size(vertices, faces, max_edge={limit_m:.2f}))",
+    )
 
 
 def _unyaw(v: FloatArray, c: FloatArray, s: FloatArray) -> FloatArray:
