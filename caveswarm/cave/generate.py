@@ -7,7 +7,7 @@ from scipy.spatial import cKDTree
 
 from caveswarm.cave.cave import Cave
 from caveswarm.cave.centerline import Passage, clear_prefix, meander_heading, trace
-from caveswarm.cave.mesh import cylinder, free_space, icosphere_unit, sweep_tube
+from caveswarm.cave.mesh import cylinder, free_space, icosphere_unit, refine_edges, sweep_tube
 from caveswarm.cave.section import (
     roughness_field,
     section_centre_height,
@@ -199,5 +199,5 @@ def generate(spec: CaveSpec, seed: int = 0) -> Cave:
     boulders = _boulders(spec, passages, rng["boulders"])
     unit_v, unit_f = icosphere_unit()
     holes = [(b[:3] + b[3] * unit_v, unit_f) for b in boulders]
-    vertices, faces = free_space(solids, holes)
+    vertices, faces = refine_edges(*free_space(solids, holes), spec.max_edge_m)
     return Cave.assemble(spec, seed, vertices, faces, passages, boulders)

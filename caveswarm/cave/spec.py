@@ -10,7 +10,14 @@ import dataclasses
 import math
 from dataclasses import dataclass, fields
 
+import numpy as np
+
+from caveswarm.cave.section import section_profile
 from caveswarm.errors import ConfigError
+
+# Slack of the face bound over one ring cell's diagonal: rings stretch on the outside of bends and
+# where roughness pushes them apart, and those faces are as the sampling meant them.
+_EDGE_SLACK = 1.25
 
 BODIES = ("mars", "moon", "earth")
 
@@ -61,6 +68,25 @@ class CaveSpec:
     def robot_clearance_m(self) -> float:
         """Radius of the free ball every centreline point must have (robot radius plus margin)."""
         return self.robot_radius_m + self.clearance_margin_m
+
+    @property
+    def ring_spacing_m(self) -> float:
+        """Spacing of the ring vertices around the main passage's smooth section (m): its
+        perimeter over `ring_vertices`."""
+        y, z = section_profile(
+            self.width_m, self.height_m, self.floor_fraction, self.roof_exponent, self.ring_vertices
+        )
+        return float(np.sum(np.hypot(y - np.roll(y, 1), z - np.roll(z, 1)))) / self.ring_vertices
+
+    @property
+    def max_edge_m(self) -> float:
+        """The longest edge a generated mesh may have (m), guaranteed whatever the boolean library
+        does: 1.25 x the diagonal of one ring cell, sqrt(station_step_m^2 + ring_spacing_m^2).
+
+        So every face fits in a disc of radius max_edge_m / sqrt(3) and its area is at most
+        sqrt(3)/4 max_edge_m^2 (docs/model/cave.md).
+        """
+        return _EDGE_SLACK * math.hypot(self.station_step_m, self.ring_spacing_m)
 
     def to_dict(self) -> dict[str, object]:
         return dataclasses.asdict(self)

@@ -28,6 +28,8 @@ def check_guarantees(cave) -> None:
     assert mesh.is_winding_consistent
     assert mesh.volume > 0
     assert mesh.body_count == 1, "the free space must be one connected component"
+    longest = np.linalg.norm(mesh.vertices[edges[:, 0]] - mesh.vertices[edges[:, 1]], axis=1)
+    assert longest.max() <= cave.spec.max_edge_m * (1 + 1e-9), "faces coarser than the spec's bound"
     pts = np.concatenate([p.points for p in cave.passages])
     clearance = cave.clearance(pts)
     assert clearance.min() >= cave.spec.robot_clearance_m - 1e-6
