@@ -115,7 +115,8 @@ class CoverageMap:
 
     Attributes (F = number of faces): ``best_res_mm2_per_px (F,)`` (inf where never seen within
     ``max_res_mm2_per_px``), ``t_s (F,)`` (time of the image that gave it, NaN never),
-    ``robot (F,)`` (id of the robot, -1 never), ``area_m2 (F,)``.
+    ``robot (F,)`` (id of the robot, -1 never), ``area_m2 (F,)``; ``max_edge_m``, the longest
+    face edge the map accepts (`face_edge_limit_m`; a coarser mesh raises `ConfigError`).
     """
 
     def __init__(
@@ -707,6 +708,7 @@ def _check_face_size(triangles: FloatArray, limit_m: float, max_res: float) -> N
     coarse = edges > limit_m
     if not coarse.any():
         return
+    advice_m = math.floor(limit_m * 100.0) / 100.0  # rounded down, so that following it works
     raise ConfigError(
         "cave.mesh",
         f"{int(coarse.sum())} of {len(edges)} faces with edges over {limit_m:.2f} m "
@@ -714,7 +716,7 @@ def _check_face_size(triangles: FloatArray, limit_m: float, max_res: float) -> N
         f"a coverage map at {max_res:g} mm^2/px needs every face edge at most "
         f"{limit_m:.2f} m ({MAX_EDGE_OF_RANGE:g} x the camera range there); generate the cave "
         "with a smaller cave.station_step_m or more cave.ring_vertices, or subdivide the mesh "
-        f"(trimesh.remesh.subdivide_to_size(vertices, faces, max_edge={limit_m:.2f}))",
+        f"(trimesh.remesh.subdivide_to_size(vertices, faces, max_edge={advice_m:.2f}))",
     )
 
 

@@ -3,6 +3,7 @@ a boolean library leaves when it merges coplanar faces), and accepts every gener
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -63,7 +64,11 @@ def test_the_advice_works_and_the_limit_is_the_edge(paper_cave):
     refused, and the limit depends on the map's resolution."""
     cam = CameraModel()
     limit = face_edge_limit_m(cam, 20.0)
-    v, f = trimesh.remesh.subdivide_to_size(*_slab_tube(60.0), max_edge=limit)
+    with pytest.raises(ConfigError) as err:
+        CoverageMap(_with_mesh(paper_cave, *_slab_tube(60.0)), max_res_mm2_per_px=20.0)
+    advice = float(re.search(r"max_edge=([0-9.]+)\)", str(err.value)).group(1))
+    assert advice <= limit
+    v, f = trimesh.remesh.subdivide_to_size(*_slab_tube(60.0), max_edge=advice)
     fine = _with_mesh(paper_cave, v, f)
     assert _longest_edges(fine.mesh).max() <= limit
     CoverageMap(fine, max_res_mm2_per_px=20.0)
