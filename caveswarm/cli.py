@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import os
 import sys
 import time
 from pathlib import Path
@@ -11,7 +10,9 @@ from pathlib import Path
 import click
 
 from caveswarm import __version__
-from caveswarm.errors import CaveswarmError, ConfigError
+from caveswarm.errors import CaveswarmError
+from caveswarm.inputs import check_seed
+from caveswarm.outputs import check_output
 
 _FIELD_HELP = {
     "body": "planetary body: mars, moon or earth (sets gravity for the robots)",
@@ -70,14 +71,6 @@ def cli() -> None:
     """
 
 
-def _writable(path: Path, field: str) -> None:
-    parent = path.resolve().parent
-    if not parent.is_dir():
-        raise ConfigError(field, str(path), f"its folder {parent} does not exist")
-    if not os.access(parent, os.W_OK):
-        raise ConfigError(field, str(path), f"its folder {parent} is not writable")
-
-
 @cli.command("generate")
 @click.option(
     "--preset",
@@ -108,15 +101,12 @@ def generate_cmd(
     from caveswarm.cave import generate, preset
     from caveswarm.cave.cave import MESH_FORMATS
 
+    check_seed(seed, "--seed")
     spec = preset(preset_name, **{k: v for k, v in overrides.items() if v is not None})
     if output is not None:
-        _writable(output, "--output")
-        if output.suffix.lower() not in MESH_FORMATS:
-            raise ConfigError("--output", str(output), f"suffix must be one of {MESH_FORMATS}")
+        check_output(output, "--output", suffixes=MESH_FORMATS)
     if preview is not None:
-        _writable(preview, "--preview")
-        if preview.suffix.lower() not in (".png", ".pdf", ".svg"):
-            raise ConfigError("--preview", str(preview), "suffix must be .png, .pdf or .svg")
+        check_output(preview, "--preview", suffixes=(".png", ".pdf", ".svg"))
     t0 = time.perf_counter()
     cave = generate(spec, seed)
     cave.centerline, cave.footprint  # noqa: B018 - part of a ready cave, so part of the time
@@ -180,20 +170,43 @@ _register()
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Console entry point: user mistakes are one line and exit status 2, never a traceback."""
+    """Console entry point: user mistakes are one line and exit status 2, never a traceback.
+
+    Click's usage errors (a bad option value, an unknown option or command) get the same one
+    line as a `CaveswarmError`, with the command's --help named instead of its usage block, so
+    every command registered in `cli` has this without code of its own."""
     try:
         cli.main(args=argv, prog_name="caveswarm", standalone_mode=False)
     except click.exceptions.Exit as exc:
         sys.exit(exc.exit_code)
+    except click.exceptions.NoArgsIsHelpError as exc:  # a bare group: its help, as click does
+        click.echo(exc.ctx.get_help() if exc.ctx else exc.format_message(), err=True)
+        sys.exit(2)
+    except click.UsageError as exc:
+        command = exc.ctx.command_path if exc.ctx else "caveswarm"
+        message = " ".join(exc.format_message().split()).rstrip(".")
+        click.echo(f"{command}: error: {message} (see '{command} --help')", err=True)
+        sys.exit(2)
     except click.ClickException as exc:
-        exc.show()
+        click.echo(f"caveswarm: error: {' '.join(exc.format_message().split())}", err=True)
         sys.exit(2)
     except click.exceptions.Abort:
         click.echo("aborted", err=True)
         sys.exit(1)
     except CaveswarmError as exc:
-        click.echo(f"caveswarm: error: {exc}", err=True)
+        click.echo(f"caveswarm: error: {_one_line(str(exc))}", err=True)
         sys.exit(2)
+    except OSError as exc:
+        # What the system refused (a disk that filled up, a file that vanished) after the
+        # checks passed: the reason in one line, not a traceback.
+        where = f" ({exc.filename})" if exc.filename else ""
+        click.echo(f"caveswarm: error: {exc.strerror or exc}{where}", err=True)
+        sys.exit(2)
+
+
+def _one_line(text: str) -> str:
+    """A message on one line: values quoted from files may hold newlines."""
+    return " ".join(text.split())
 
 
 if __name__ == "__main__":  # pragma: no cover

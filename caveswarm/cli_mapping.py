@@ -10,6 +10,7 @@ import re
 import click
 
 from caveswarm.errors import ConfigError
+from caveswarm.inputs import check_seed
 from caveswarm.mapping.feasibility import (
     DEFAULT_MODELS,
     MODELS,
@@ -18,6 +19,7 @@ from caveswarm.mapping.feasibility import (
     table4,
 )
 from caveswarm.mapping.table import FORMATS, render
+from caveswarm.outputs import check_output
 
 _NUMBER = re.compile(r"^\s*([0-9]*\.?[0-9]+(?:[eE][+-]?[0-9]+)?)\s*(km|m)?\s*$")
 
@@ -147,6 +149,11 @@ def table4_cmd(
     runs = None
     if workers is not None and workers < 1:
         raise ConfigError("--workers", workers, "must be >= 1")
+    check_seed(seed, "--seed")
+    if sets and not (simulate or "simulated" in names):
+        raise ConfigError("--set", sets[0], "only applies to simulated cells (--simulate)")
+    if plot_path is not None:
+        check_output(plot_path, "--plot", suffixes=(".png", ".pdf", ".svg"))
     chosen: list = list(names)
     if simulate or "simulated" in names:
         from caveswarm.missions.table4 import simulate_cells, simulated_model

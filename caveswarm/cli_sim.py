@@ -20,6 +20,7 @@ from typing import Any
 import click
 
 from caveswarm.errors import ConfigError
+from caveswarm.outputs import check_output
 
 _KEY = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*$")
 _SET_HELP = "dotted.field=value, e.g. cave.length_m=500 or mission.policy_params.stops=paper"
@@ -40,17 +41,6 @@ def parse_sets(items: tuple[str, ...]) -> dict[str, Any]:
             value = text
         out[key] = value
     return out
-
-
-def _check_out(out: Path) -> None:
-    """--out must be a folder we can create or write into; checked before any simulating."""
-    if out.exists() and not out.is_dir():
-        raise ConfigError("--out", str(out), "exists and is not a folder")
-    where = out if out.exists() else out.resolve().parent
-    if not where.is_dir():
-        raise ConfigError("--out", str(out), f"its folder {where} does not exist")
-    if not os.access(where, os.W_OK | os.X_OK):
-        raise ConfigError("--out", str(out), f"{where} is not writable")
 
 
 def _policy_names() -> list[str]:
@@ -115,7 +105,7 @@ def simulate_cmd(
             "scenario", scenario, "no such scenario file (a .toml path, or a name in scenarios/)"
         )
     if out_dir is not None:
-        _check_out(out_dir)
+        check_output(out_dir, "--out", kind="dir")
     sc = Scenario.load(path).with_overrides(overrides)
 
     from caveswarm.missions import make_policy

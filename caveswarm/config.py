@@ -17,6 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from caveswarm.cave.spec import PRESETS, CaveSpec, preset
 from caveswarm.errors import ConfigError
+from caveswarm.inputs import read_text
 
 SCENARIO_DIR = Path(__file__).resolve().parent.parent / "scenarios"
 
@@ -24,13 +25,15 @@ PositiveFloat = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
 
 
 class _Section(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    # strict: no silent coercion (`seed = false` is not 0, `buffer_bytes = 1e23` not an int,
+    # `in_flight = 1` not true); whole numbers are still accepted where a float is wanted.
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
 
 
 class CaveSection(_Section):
     """The cave: a preset and overrides of any `CaveSpec` field, or a saved cave (`file`)."""
 
-    model_config = ConfigDict(extra="allow", frozen=True)
+    model_config = ConfigDict(extra="allow", frozen=True, strict=True)
     preset: str = "paper"
     file: str | None = None
 
@@ -66,8 +69,11 @@ class TeamSection(_Section):
     @classmethod
     def _team_size(cls, v: object) -> object:
         whole = isinstance(v, int) and not isinstance(v, bool)
-        if v != "auto" and not (whole and 1 <= v <= 10_000):
-            raise ValueError('must be "auto" or a whole number in [1, 10000]')
+        if v != "auto" and not (whole and 3 <= v <= 10_000):
+            raise ValueError(
+                'must be "auto" or a whole number in [3, 10000] (Base 0, Base 1 and at least '
+                "one mobile robot)"
+            )
         return v
 
 
@@ -76,7 +82,8 @@ class RadioSection(_Section):
 
     model: Literal["disk_los", "log_distance"] = "disk_los"
     range_m: PositiveFloat = 30.0
-    buffer_bytes: Annotated[int, Field(ge=0)] = 512 * 1024 * 1024
+    # At most 2^48 bytes (256 TiB) a robot: 10,000 robots' buffers still sum within int64.
+    buffer_bytes: Annotated[int, Field(ge=0, le=2**48)] = 512 * 1024 * 1024
     params: dict[str, float] = Field(default_factory=dict)
 
 
@@ -143,6 +150,9 @@ class Scenario(_Section):
         except ValidationError as exc:
             raise _config_error(exc) from None
         scenario.cave.spec()  # the cave's own validation names `cave.<field>`
+        from caveswarm.scenario_checks import check  # the fields together (imports physics)
+
+        check(scenario)
         return scenario
 
     @classmethod
@@ -152,9 +162,7 @@ class Scenario(_Section):
         if not path.suffix and not path.exists():
             path = SCENARIO_DIR / f"{path}.toml"
         try:
-            data = tomllib.loads(path.read_text())
-        except FileNotFoundError:
-            raise ConfigError("scenario", str(path), "no such file") from None
+            data = tomllib.loads(read_text(path, "scenario", "scenario file"))
         except tomllib.TOMLDecodeError as exc:
             raise ConfigError("scenario", str(path), f"is not valid TOML ({exc})") from None
         return cls.from_dict(data)

@@ -97,6 +97,8 @@ def _validate(s: CaveSpec) -> None:
     _check("robot_radius_m", s.robot_radius_m, 0.01, 5.0)
     _check("clearance_margin_m", s.clearance_margin_m, 0.0, 5.0)
     _check("length_m", s.length_m, 10.0, 200_000.0)
+    # Before the fields whose bounds are derived from it.
+    _check("station_step_m", s.station_step_m, 0.05, 10.0)
     _check("roughness_amp_m", s.roughness_amp_m, 0.0, 5.0)
     _check(
         "roughness_wavelength_m",
@@ -174,7 +176,6 @@ def _validate(s: CaveSpec) -> None:
         50.0,
         " (at least boulder_radius_min_m)",
     )
-    _check("station_step_m", s.station_step_m, 0.05, 10.0)
     if not isinstance(s.ring_vertices, int) or isinstance(s.ring_vertices, bool):
         raise ConfigError("cave.ring_vertices", s.ring_vertices, "must be a whole number")
     _check("ring_vertices", s.ring_vertices, 12, 512)

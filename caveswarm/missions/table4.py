@@ -15,7 +15,12 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 from caveswarm.config import Scenario
+from caveswarm.errors import ConfigError
 
+# Fields each cell sets itself, and the option that sets them: an override of one would be
+# silently replaced in every cell, so it is refused.
+CELL_FIELDS = {"cave.length_m": "--lengths", "mission.resolution_mm2_per_px": "--resolutions",
+               "seed": "--seed", "mission.policy_params": "--stops"}
 # The cell scenario: everything but the length and the resolution.
 CELL_BASE = {
     "name": "table4_cell",
@@ -32,6 +37,10 @@ def cell_scenario(length_m: float, res_mm2_per_px: float, seed: int = 0,
                   stops: str = "paper", overrides: dict | None = None) -> Scenario:
     """The scenario of one cell; `overrides` (dotted scenario fields) change the cave, the
     team or the faults for the same table beyond the paper (another preset, losses, ...)."""
+    for key in overrides or {}:
+        for cell_key, option in CELL_FIELDS.items():
+            if key == cell_key or key.startswith(cell_key + "."):
+                raise ConfigError("--set", key, f"is set by each cell of the table; use {option}")
     return Scenario.from_dict(CELL_BASE).with_overrides({
         **(overrides or {}), "cave.length_m": float(length_m),
         "mission.resolution_mm2_per_px": float(res_mm2_per_px), "seed": int(seed),
@@ -58,7 +67,9 @@ def simulate_cells(lengths_m, resolutions, seed: int = 0, stops: str = "paper",
 
     The results do not depend on the number of workers: each cell is its own seeded mission.
     """
-    cell_scenario(lengths_m[0], resolutions[0], seed, stops, overrides)  # bad input fails here
+    for d in lengths_m:  # every cell is checked before the first starts
+        for r in resolutions:
+            cell_scenario(d, r, seed, stops, overrides)
     cells = [(float(d), float(r), seed, stops, overrides) for d in lengths_m
              for r in resolutions]
     # Longest first: the pool's tail is then short cells, not one long one.

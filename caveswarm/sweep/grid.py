@@ -41,6 +41,7 @@ from typing import Any
 
 from caveswarm.config import SCENARIO_DIR, Scenario
 from caveswarm.errors import ConfigError
+from caveswarm.inputs import read_text
 
 DEFAULT_RUN = "caveswarm.missions:run_mission"
 TOP_KEYS = ("name", "description", "run", "base", "seeds", "metrics", "vary", "zip")
@@ -111,12 +112,7 @@ class Sweep:
 def load_sweep(path: str | Path) -> Sweep:
     """Read and validate a sweep file; any mistake is a `ConfigError` naming the field."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise ConfigError("sweep", str(path), "no such file") from None
-    except (IsADirectoryError, PermissionError) as exc:
-        raise ConfigError("sweep", str(path), f"cannot be read ({exc.strerror})") from None
+    text = read_text(path, "sweep", "sweep file")
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -238,7 +234,7 @@ def _base(value: Any, root: Path | None) -> dict[str, Any]:
             raise ConfigError("base.file", file, "must be a path or a scenario name")
         path = _find_scenario(file, root)
         try:
-            raw = tomllib.loads(path.read_text())
+            raw = tomllib.loads(read_text(path, "base.file", "scenario file"))
         except tomllib.TOMLDecodeError as exc:
             raise ConfigError("base.file", str(path), f"is not valid TOML ({exc})") from None
     raw = _deep_merge(raw, inline)
