@@ -19,6 +19,7 @@ from pathlib import Path
 import click
 
 from caveswarm.errors import ConfigError
+from caveswarm.outputs import check_output
 
 FigureFn = Callable[[Path], list[Path]]
 _EXTRA_FIGURES: list[FigureFn] = []
@@ -150,6 +151,8 @@ def figures_cmd(out_dir: Path, only: tuple[str, ...]) -> None:
     for name in only:
         if name not in names:
             raise ConfigError("--only", name, f"must be one of {', '.join(names)}")
+    check_output(out_dir, "--out", kind="dir")
+    out_dir.mkdir(exist_ok=True)
     for fn in fns:
         if only and fn.__name__ not in only:
             continue

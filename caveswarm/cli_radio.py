@@ -5,13 +5,13 @@ from __future__ import annotations
 import csv
 import io
 import json
-import math
 from typing import Any
 
 import click
 import numpy as np
 
 from caveswarm.errors import ConfigError
+from caveswarm.inputs import check_seed
 
 FORMATS = ("text", "json", "csv")
 
@@ -20,11 +20,14 @@ def _plan(
     preset_name: str, length_m: float | None, seed: int, range_m: float, cave_path: str | None
 ) -> tuple[Any, Any]:
     from caveswarm.cave import generate, load_cave, preset
-    from caveswarm.radio.relays import plan_relays
+    from caveswarm.radio.relays import MAX_RANGE_M, MIN_RANGE_M, RANGE_ALLOWED, plan_relays
 
-    if not (math.isfinite(range_m) and range_m > 0):
-        raise ConfigError("relays.range_m", range_m, "must be a positive number of metres")
+    if not MIN_RANGE_M <= range_m <= MAX_RANGE_M:  # NaN fails both
+        raise ConfigError("--range", range_m, RANGE_ALLOWED)
+    check_seed(seed, "--seed")
     if cave_path is not None:
+        if not cave_path.strip():
+            raise ConfigError("--cave", cave_path, "must be the path of a saved cave")
         cave = load_cave(cave_path)
     else:
         overrides = {} if length_m is None else {"length_m": float(length_m)}

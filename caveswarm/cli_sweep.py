@@ -10,7 +10,7 @@ from pathlib import Path
 
 import click
 
-from caveswarm.errors import ConfigError
+from caveswarm.outputs import check_output
 
 
 def _csv(value: str | None) -> list[str] | None:
@@ -96,6 +96,7 @@ def sweep_cmd(
     check_options(backend, workers, limit, address)
     if default_db:
         db.parent.mkdir(exist_ok=True)
+    check_output(db, "--db")
     s = run_sweep(
         sweep,
         db,
@@ -160,13 +161,10 @@ def report_cmd(
     """Tables and figures from a sweep's RESULTS database (replicates: mean ± spread)."""
     from caveswarm.sweep import report
 
-    if plot is not None and plot.suffix.lower() not in (".png", ".pdf", ".svg"):
-        raise ConfigError("--plot", str(plot), "suffix must be .png, .pdf or .svg")
-    for field, path in (("--output", output), ("--plot", plot)):
-        if path is not None and not path.resolve().parent.is_dir():
-            raise ConfigError(
-                field, str(path), f"its folder {path.resolve().parent} does not exist"
-            )
+    if output is not None:
+        check_output(output, "--output")
+    if plot is not None:
+        check_output(plot, "--plot", suffixes=(".png", ".pdf", ".svg"))
     text = report.table(results, metrics=_csv(table_), group_by=_csv(group_by), fmt=fmt)
     if output is not None:
         report.write_atomic(output, lambda tmp: tmp.write_text(text))

@@ -81,7 +81,7 @@ class RadioSection(_Section):
     """Link model (`disk_los`, the paper's, or `log_distance`), range and model parameters."""
 
     model: Literal["disk_los", "log_distance"] = "disk_los"
-    range_m: PositiveFloat = 30.0
+    range_m: Annotated[float, Field(ge=1.0, le=100_000.0)] = 30.0  # as `radio.plan_relays`
     # At most 2^48 bytes (256 TiB) a robot: 10,000 robots' buffers still sum within int64.
     buffer_bytes: Annotated[int, Field(ge=0, le=2**48)] = 512 * 1024 * 1024
     params: dict[str, float] = Field(default_factory=dict)

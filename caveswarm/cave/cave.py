@@ -439,21 +439,25 @@ def _atomic_write(path: Path, write) -> None:
 def load_cave(path: str | os.PathLike, ray_backend: str = "auto") -> Cave:
     """Load a cave saved by `Cave.save` (mesh file plus its `.json` sidecar)."""
     path = Path(path)
+    if not path.name or not path.is_file():
+        raise ConfigError("cave file", str(path), "needs the mesh file and its .json sidecar")
     sidecar = path.with_name(path.name + ".json")
-    if not path.is_file() or not sidecar.is_file():
+    if not sidecar.is_file():
         raise ConfigError("cave file", str(path), "needs the mesh file and its .json sidecar")
     try:
-        meta = json.loads(sidecar.read_text())
+        meta = json.loads(sidecar.read_bytes().decode("utf-8-sig"))
         loaded = trimesh.load(path, force="mesh", process=False)
-    except (ValueError, OSError) as exc:
-        raise CaveswarmError(f"cannot read cave {path}: {exc}") from None
-    spec = CaveSpec.from_dict(meta["spec"])
-    passages = [
-        Passage(
-            **{k: (np.asarray(v, np.float64) if isinstance(v, list) else v) for k, v in d.items()}
-        )
-        for d in meta["passages"]
-    ]
+        spec = CaveSpec.from_dict(meta["spec"])
+        passages = [
+            Passage(
+                **{k: (np.asarray(v, np.float64) if isinstance(v, list) else v)
+                   for k, v in d.items()}  # fmt: skip
+            )
+            for d in meta["passages"]
+        ]
+    except (ValueError, OSError, KeyError, TypeError, AttributeError) as exc:
+        # ValueError covers bad JSON and UTF-8; the rest a sidecar not written by `Cave.save`.
+        raise CaveswarmError(f"cannot read cave {path}: {type(exc).__name__}: {exc}") from None
     cave = Cave.assemble(
         spec,
         meta["seed"],

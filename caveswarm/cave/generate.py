@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
+from caveswarm.cave.budget import check_memory
 from caveswarm.cave.cave import Cave
 from caveswarm.cave.centerline import Passage, clear_prefix, meander_heading, trace
 from caveswarm.cave.mesh import cylinder, free_space, icosphere_unit, sweep_tube
@@ -175,6 +176,7 @@ def _boulders(spec: CaveSpec, passages: list[Passage], rng: np.random.Generator)
 
 def generate(spec: CaveSpec, seed: int = 0) -> Cave:
     """Generate the cave of `spec` for `seed`: same spec and seed give byte-identical arrays."""
+    check_memory(spec)  # refused now, with its estimate, not killed when memory runs out
     rng = _streams(seed)
     main = _main_passage(spec, rng["main_meander"])
     tubes = [main, *_branches(spec, main, rng["branches"])]

@@ -251,6 +251,13 @@ def _shaft_relays(cave: Any, base1: np.ndarray, base0: np.ndarray, range_m: floa
     return pts
 
 
+# A range below a few robot diameters places relays that touch; above 100 km no cave has a
+# line of sight that long. Both bounds keep the chain's length (and memory) finite.
+MIN_RANGE_M = 1.0
+MAX_RANGE_M = 100_000.0
+RANGE_ALLOWED = f"must be a radio range in [{MIN_RANGE_M:g}, {MAX_RANGE_M:g}] m"
+
+
 def plan_relays(
     cave: object,
     range_m: float = PAPER_RANGE_M,
@@ -262,8 +269,8 @@ def plan_relays(
     the robot radius (a robot resting on the floor, its antenna at its centre). Branches start
     from the chain of their parent: relays shared with it are counted once.
     """
-    if not (isinstance(range_m, int | float) and math.isfinite(range_m) and range_m > 0):
-        raise ConfigError("relays.range_m", range_m, "must be a positive number of metres")
+    if not (isinstance(range_m, int | float) and MIN_RANGE_M <= range_m <= MAX_RANGE_M):
+        raise ConfigError("relays.range_m", range_m, RANGE_ALLOWED)
     if height_m is None:
         height_m = float(getattr(getattr(cave, "spec", None), "robot_radius_m", 0.15))
     base1 = np.asarray(cave.base1, np.float64)

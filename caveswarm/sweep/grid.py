@@ -383,7 +383,12 @@ def _expand(sweep: Sweep) -> list[Run]:
                 raw = apply_overrides(sweep.base, {**point, "seed": seed})
                 scenario = Scenario.from_dict(raw).model_dump()
             except ConfigError as exc:
-                raise ConfigError(_where(sweep, exc.field), exc.value, exc.allowed) from None
+                # Named by run, so one bad combination of a large grid can be found.
+                what = " ".join(f"{k}={v!r}" for k, v in point.items())
+                raise ConfigError(
+                    _where(sweep, exc.field), exc.value,
+                    f"{exc.allowed} (in run {len(runs)}: {what + ' ' if what else ''}seed={seed})",
+                ) from None  # fmt: skip
             key = run_key(scenario)
             if key in keys:
                 raise ConfigError(

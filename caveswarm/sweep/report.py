@@ -12,7 +12,6 @@ import csv
 import io
 import json
 import math
-import os
 import statistics
 from collections import Counter
 from collections.abc import Callable, Sequence
@@ -23,6 +22,7 @@ from typing import Any
 from caveswarm.cave.spec import CaveSpec
 from caveswarm.config import Scenario
 from caveswarm.errors import ConfigError
+from caveswarm.outputs import atomic_write
 from caveswarm.sweep.store import RunRecord, Store
 
 FORMATS = ("markdown", "csv", "json")
@@ -319,18 +319,9 @@ def table4_rows(records: list[RunRecord]) -> tuple[list[dict[str, Any]], list[st
 
 
 def write_atomic(path: str | Path, write: Callable[[Path], None], field: str = "--output") -> Path:
-    """Call `write(tmp)` on a temporary name beside `path` (same suffix), then rename it."""
-    path = Path(path)
-    parent = path.resolve().parent
-    if not parent.is_dir():
-        raise ConfigError(field, str(path), f"its folder {parent} does not exist")
-    tmp = parent / f".{path.stem}.{os.getpid()}.tmp{path.suffix}"
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-    return path
+    """Call `write(tmp)` on a temporary name beside `path` (same suffix), then rename it
+    (`caveswarm.outputs.atomic_write`: nothing is left behind on failure)."""
+    return atomic_write(path, write, field)
 
 
 def _num(v: Any) -> str:

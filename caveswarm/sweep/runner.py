@@ -15,8 +15,11 @@ import importlib.util
 import itertools
 import multiprocessing
 import os
+import select
+import signal
 import socket
 import sys
+import threading
 import time
 import traceback
 from collections.abc import Callable, Iterable, Iterator, Mapping
@@ -160,7 +163,8 @@ def run_local(tasks: Iterable[Task], workers: int) -> Iterator[dict[str, Any]]:
     suspects: set[str] = set()
     retry: list[Task] = []
     while True:
-        pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+        pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
+                                   initializer=die_with, initargs=(os.getpid(),))  # fmt: skip
         in_flight: dict[Future, Task] = {}
         broken = False
         try:
@@ -200,6 +204,58 @@ def run_local(tasks: Iterable[Task], workers: int) -> Iterator[dict[str, Any]]:
         pool.shutdown(wait=not broken, cancel_futures=True)
         if not broken:
             return
+
+
+def die_with(sweep_pid: int) -> None:
+    """Worker initializer: end this worker when the sweep process `sweep_pid` ends, however it
+    ends (kill -9 included), so that no worker runs on, orphaned, for minutes.
+
+    The worker's parent is the fork server, not the sweep, so the kernel's parent-death signal
+    (`prctl(PR_SET_PDEATHSIG)`) is set for the case where the server goes, and a watchdog
+    thread waits on the sweep process itself (a pidfd becomes readable when it exits; where
+    there is none, its pid is polled). The fork server ends by itself once the sweep is gone
+    (it reads EOF from the sweep), and the resource tracker once no process holds its pipe.
+    """
+    _parent_death_signal()
+    threading.Thread(target=_watch, args=(sweep_pid,), name="caveswarm-watchdog",
+                     daemon=True).start()  # fmt: skip
+
+
+def _parent_death_signal() -> None:
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG = 1
+    except (OSError, AttributeError):  # no libc symbol: the watchdog alone
+        pass
+
+
+def _watch(pid: int) -> None:
+    try:
+        fd = os.pidfd_open(pid)
+    except ProcessLookupError:
+        os.kill(os.getpid(), signal.SIGKILL)  # the sweep is already gone
+        return
+    except (AttributeError, OSError):  # no pidfd (old kernel, not Linux): poll the pid
+        while _alive(pid):
+            time.sleep(0.5)
+        os.kill(os.getpid(), signal.SIGKILL)
+        return
+    select.select([fd], [], [])  # readable once the process has exited
+    os.kill(os.getpid(), signal.SIGKILL)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 def _mp_context(target: str) -> multiprocessing.context.BaseContext:

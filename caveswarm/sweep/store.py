@@ -11,6 +11,7 @@ Tables: ``meta`` (key/value: the sweep definition, code version, creation time) 
 from __future__ import annotations
 
 import json
+import os
 import sqlite3
 import subprocess
 import time
@@ -96,7 +97,15 @@ class Store:
             parent = self.path.resolve().parent
             if not parent.is_dir():
                 raise ConfigError("--db", str(self.path), f"its folder {parent} does not exist")
-        uri = f"file:{self.path.resolve()}?mode={'ro' if readonly else 'rwc'}"
+        # The sweep lock (see `_lock`), held until `close()`, after the connection closes.
+        self._lock_fd, locked = _lock(self.path, readonly)
+        mode = "ro" if readonly else "rwc"
+        if readonly and locked and not _wal_files(self.path):
+            # No writer (we hold the lock that every sweep takes) and no WAL left by a killed
+            # one: everything is in the main file, which nobody can change while we read it.
+            # `immutable` reads it without the -wal and -shm files a WAL reader would create.
+            mode = "ro&immutable=1"
+        uri = f"file:{self.path.resolve()}?mode={mode}"
         try:
             self.conn = sqlite3.connect(uri, uri=True, timeout=30.0, isolation_level=None)
             # WAL: readers (a report while the sweep runs) never block the writer; a killed
@@ -107,6 +116,7 @@ class Store:
                 self.conn.executescript(_SCHEMA)
             self.conn.execute("SELECT count(*) FROM runs").fetchone()
         except sqlite3.DatabaseError as exc:
+            self._unlock()
             raise ConfigError(
                 "results", str(self.path), f"is not a sweep database ({exc})"
             ) from None
@@ -118,7 +128,17 @@ class Store:
         self.close()
 
     def close(self) -> None:
-        self.conn.close()
+        if getattr(self, "conn", None) is not None:
+            self.conn.close()
+            self.conn = None
+        self._unlock()
+
+    def _unlock(self) -> None:
+        # Closed only after SQLite's connection: closing any descriptor of the file drops
+        # the process's POSIX locks on it, SQLite's own included.
+        if self._lock_fd is not None:
+            os.close(self._lock_fd)
+            self._lock_fd = None
 
     # --- meta ------------------------------------------------------------------------------
     def meta(self) -> dict[str, Any]:
@@ -245,6 +265,44 @@ class Store:
 
     def _transaction(self) -> _Tx:
         return _Tx(self.conn)
+
+
+def _lock(path: Path, shared: bool) -> tuple[int | None, bool]:
+    """The sweep lock: an flock on the database file itself (no lock file to leave behind;
+    SQLite's own locks are POSIX locks, which flock does not touch on Linux).
+
+    A sweep (a writer) takes it exclusive and refuses to start while another sweep or a report
+    holds it; a reader takes it shared, without waiting: if a sweep is running, the reader
+    reads alongside it (WAL), holding no lock. Returns (descriptor, whether the lock is held).
+    The kernel drops the lock when its process dies,
+    so a killed sweep never leaves the database locked.
+    """
+    try:
+        import fcntl
+    except ImportError:  # not on POSIX: no lock, as before
+        return None, False
+    flags = os.O_RDONLY if shared else os.O_RDWR | os.O_CREAT
+    try:
+        fd = os.open(path, flags | os.O_CLOEXEC, 0o666)
+    except OSError as exc:
+        field = "results" if shared else "--db"
+        raise ConfigError(field, str(path), f"cannot be opened ({exc.strerror})") from None
+    try:
+        fcntl.flock(fd, (fcntl.LOCK_SH if shared else fcntl.LOCK_EX) | fcntl.LOCK_NB)
+    except BlockingIOError:
+        if shared:
+            return fd, False  # a sweep is writing: read alongside it, holding no lock
+        os.close(fd)
+        raise ConfigError(
+            "--db", str(path),
+            "is in use by another sweep (or a report reading it); wait for it to finish, "
+            "or give this sweep another --db",
+        ) from None  # fmt: skip
+    return fd, True
+
+
+def _wal_files(path: Path) -> bool:
+    return any(Path(f"{path}{s}").exists() for s in ("-wal", "-shm"))
 
 
 class _Tx:

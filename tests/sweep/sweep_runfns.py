@@ -49,3 +49,10 @@ def crashing_table4(scenario: Scenario) -> dict[str, float | int | str]:
 
         os._exit(3)
     return seeded_table4(scenario)
+
+
+def stuck_table4(scenario: Scenario) -> dict[str, float | int | str]:
+    """`seeded_table4` after a minute of wall time: a worker that is still busy when its sweep
+    is killed (the orphan test)."""
+    time.sleep(60.0)
+    return seeded_table4(scenario)
