@@ -79,20 +79,26 @@ def check_output(
         allowed = tuple(s.lower() for s in suffixes)
         if p.suffix.lower() not in allowed:
             raise ConfigError(field, text, f"suffix must be one of {', '.join(allowed)}")
-    if p.exists():
-        if kind == "file" and p.is_dir():
-            raise ConfigError(field, text, "is a folder; give a file name")
-        if kind == "dir" and not p.is_dir():
-            raise ConfigError(field, text, "exists and is not a folder")
-    folder = p if (kind == "dir" and p.is_dir()) else p.absolute().parent
-    if not folder.is_dir():
-        raise ConfigError(field, text, f"its folder {folder} does not exist")
-    name_max = _limit(folder, "PC_NAME_MAX", _NAME_MAX) - _NAME_RESERVE
+    # Lengths first: a name too long makes even `exists()` fail.
+    parent = p.absolute().parent
+    name_max = _limit(parent, "PC_NAME_MAX", _NAME_MAX) - _NAME_RESERVE
     if len(os.fsencode(p.name)) > name_max:
         raise ConfigError(field, text, f"its name is longer than the {name_max} bytes allowed")
-    path_max = _limit(folder, "PC_PATH_MAX", _PATH_MAX)
+    path_max = _limit(parent, "PC_PATH_MAX", _PATH_MAX)
     if len(os.fsencode(str(p.absolute()))) >= path_max:
         raise ConfigError(field, text, f"the path is longer than the {path_max} bytes allowed")
+    try:
+        exists, is_dir = p.exists(), p.is_dir()
+    except OSError as exc:  # a component too long, a loop of links
+        raise ConfigError(field, text, f"cannot be used ({_why(exc)})") from None
+    if exists:
+        if kind == "file" and is_dir:
+            raise ConfigError(field, text, "is a folder; give a file name")
+        if kind == "dir" and not is_dir:
+            raise ConfigError(field, text, "exists and is not a folder")
+    folder = p if (kind == "dir" and is_dir) else parent
+    if not folder.is_dir():
+        raise ConfigError(field, text, f"its folder {folder} does not exist")
     _probe(folder, field, text)
     try:
         free = shutil.disk_usage(folder).free

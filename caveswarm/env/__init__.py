@@ -26,6 +26,7 @@ from pettingzoo.utils.conversions import parallel_to_aec
 from caveswarm.config import Scenario
 from caveswarm.env.parallel import CaveswarmParallelEnv
 from caveswarm.env.rewards import RewardConfig
+from caveswarm.env.validate import check_overrides
 from caveswarm.errors import ConfigError
 
 # Variants: base scenario, dotted overrides, env options. Team sizes count the two bases, as
@@ -50,7 +51,7 @@ _ENV_OPTIONS = set(inspect.signature(CaveswarmParallelEnv.__init__).parameters) 
 
 
 def _split(kwargs: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
-    opts, overrides = {}, dict(kwargs.pop("overrides", None) or {})
+    opts, overrides = {}, check_overrides(kwargs.pop("overrides", None))
     for k, v in kwargs.items():
         if k in _ENV_OPTIONS:
             opts[k] = v

@@ -34,6 +34,7 @@ from pettingzoo import ParallelEnv
 
 from caveswarm.config import Scenario
 from caveswarm.env import spaces as sp
+from caveswarm.env import validate
 from caveswarm.env.rewards import REWARD_TERMS, RewardConfig, RewardTracker, disconnected_count
 from caveswarm.errors import ConfigError
 from caveswarm.sim.actions import Actions
@@ -125,8 +126,8 @@ class CaveswarmParallelEnv(ParallelEnv):
             raise ConfigError("action_type", action_type, "must be 'discrete' or 'box'")
         if dict_obs and action_type != "discrete":
             raise ConfigError("dict_obs", dict_obs, "the action mask needs discrete actions")
-        if not (isinstance(max_cycles, int) and max_cycles >= 1):
-            raise ConfigError("max_cycles", max_cycles, "must be a whole number >= 1")
+        validate.check_options(tick_s=tick_s, hold_s=hold_s, max_cycles=max_cycles, reward=reward,
+                               world_options=world_options, overrides=overrides)  # fmt: skip
         self.scenario = resolve_scenario(scenario, overrides)
         opts = world_options or WorldOptions()
         if tick_s is not None:
@@ -176,6 +177,7 @@ class CaveswarmParallelEnv(ParallelEnv):
 
     # -- episode ---------------------------------------------------------------------------
     def reset(self, seed: int | None = None, options: dict | None = None):
+        seed = validate.check_reset(seed, options)
         if seed is not None:
             self._seed_rng = np.random.default_rng(int(seed))
             world_seed = int(seed)
@@ -209,6 +211,7 @@ class CaveswarmParallelEnv(ParallelEnv):
         """Apply one action per agent (agents left out, or not free, give no new order)."""
         if self.world is None:
             raise ConfigError("env", "step", "call reset() before step()")
+        validate.check_actions(actions, self.agent_index, self.action_type, sp.N_ACTIONS)
         if not self.agents:
             return {}, {}, {}, {}, {}
         n = self.world.n
