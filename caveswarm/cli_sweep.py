@@ -73,7 +73,7 @@ def sweep_cmd(
 ) -> None:
     """Run the sweep FILE; runs already in the database are skipped (resume by rerunning)."""
     from caveswarm.sweep.grid import load_sweep, with_run
-    from caveswarm.sweep.runner import check_options, run_sweep
+    from caveswarm.sweep.runner import check_options, resolve_target, run_sweep
     from caveswarm.sweep.store import Store
 
     sweep = load_sweep(file)
@@ -94,6 +94,7 @@ def sweep_cmd(
             )
         return
     check_options(backend, workers, limit, address)
+    resolve_target(sweep.run)  # importable, before anything is created
     if default_db:
         db.parent.mkdir(exist_ok=True)
     check_output(db, "--db")

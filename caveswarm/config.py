@@ -101,7 +101,9 @@ class MissionSection(_Section):
 
     resolution_mm2_per_px: Annotated[float, Field(gt=0.0, le=1000.0)] = 5.0
     coverage_fraction: Annotated[float, Field(gt=0.0, le=1.0)] = 0.95
-    time_limit_s: PositiveFloat = 7 * 24 * 3600.0
+    # At most 30 days: a team that idles is stepped to its limit (earth_analogue's week takes
+    # minutes), so an unbounded limit would never end.
+    time_limit_s: Annotated[float, Field(gt=0.0, le=30 * 24 * 3600.0)] = 7 * 24 * 3600.0
     policy: str = "bucket_brigade"
     policy_params: dict[str, Any] = Field(default_factory=dict)
 
