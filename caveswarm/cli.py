@@ -166,7 +166,29 @@ def _into_dir(name: str, fn):
     return write
 
 
+class _NonEmptyPath(click.Path):
+    """A click.Path that refuses an empty value: click reads "" as Path(""), the current
+    folder, so `--out ''` would otherwise write into wherever the command was started."""
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, str) and not value.strip():
+            self.fail("must not be empty", param, ctx)
+        return super().convert(value, param, ctx)
+
+
+def _guard_paths(group: click.Group) -> None:
+    """Every path argument and option of every command refuses "" (`_NonEmptyPath`): done on
+    the whole group, so a command added later gets it too."""
+    for command in group.commands.values():
+        if isinstance(command, click.Group):
+            _guard_paths(command)
+        for param in command.params:
+            if type(param.type) is click.Path:
+                param.type.__class__ = _NonEmptyPath
+
+
 _register()
+_guard_paths(cli)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -175,6 +197,7 @@ def main(argv: list[str] | None = None) -> None:
     Click's usage errors (a bad option value, an unknown option or command) get the same one
     line as a `CaveswarmError`, with the command's --help named instead of its usage block, so
     every command registered in `cli` has this without code of its own."""
+    _guard_paths(cli)  # commands registered since import
     try:
         cli.main(args=argv, prog_name="caveswarm", standalone_mode=False)
     except click.exceptions.Exit as exc:

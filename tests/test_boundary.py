@@ -98,6 +98,21 @@ def test_illegal_output_names_refused_before_any_work(argv, field, tmp_path):
     assert res.out == "" and files_under(tmp_path) == set()
 
 
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ("simulate", SCENARIO, "--quiet", "--out", ""),  # click reads "" as the current folder
+        ("generate", "--length", "50", "-o", ""),
+        ("figures", "--out", ""),
+        ("report", "missing.db", "-o", ""),
+    ],
+)
+def test_empty_paths_refused(argv, tmp_path):
+    res = call(*argv, cwd=tmp_path)
+    res.assert_refused("must not be empty", "--help")
+    assert res.out == "" and files_under(tmp_path) == set()
+
+
 def test_a_failed_write_leaves_no_partial_file(tmp_path):
     target = tmp_path / "table.md"
     target.write_text("old\n")
