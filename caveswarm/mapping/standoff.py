@@ -14,6 +14,7 @@ bound is optimistic, never too strict): it is a necessary condition, not a guara
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -34,14 +35,20 @@ def nearest_view_m(
     margin_m: float = 0.15,
 ) -> float:
     """Distance (m) from a resting camera to the nearest wall point a level camera sees."""
+    return _nearest(float(width_m), float(height_m), float(floor_fraction), float(roof_exponent),
+                    float(radius_m), float(camera.fov_v_deg), float(margin_m))  # fmt: skip
+
+
+@functools.lru_cache(maxsize=256)  # a sweep validates thousands of runs of a few caves
+def _nearest(width_m, height_m, floor_fraction, roof_exponent, radius_m, fov_v_deg, margin_m):
     y, z = section_profile(width_m, height_m, floor_fraction, roof_exponent, 2048)
     half = max(0.5 * floor_fraction * width_m - radius_m - margin_m, 0.0)
     cam_y = _OFFSETS_FRAC * half
-    tan_v = math.tan(math.radians(0.5 * camera.fov_v_deg))
+    tan_v = math.tan(math.radians(0.5 * fov_v_deg))
     dy = np.abs(y[None, :] - cam_y[:, None])
     dz = z[None, :] - radius_m
     seen = np.abs(dz) <= dy * tan_v
     d = np.hypot(dy, dz)
     in_plane = float(d[seen].min()) if seen.any() else math.inf
-    floor_ahead = radius_m / math.sin(math.radians(0.5 * camera.fov_v_deg))
+    floor_ahead = radius_m / math.sin(math.radians(0.5 * fov_v_deg))
     return min(in_plane, floor_ahead)
