@@ -25,6 +25,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from tests import fuzz_cases as fc  # noqa: E402
 from tests.cli_contract import call, files_under  # noqa: E402
 
+KEEP: Path | None = None
+
 
 class Hang(Exception):
     pass
@@ -45,11 +47,20 @@ def one(kind: str, rng: random.Random, items, root: Path, limit_s: int):
     else:
         (folder / "w.toml").write_bytes(fc.encode(fc.sweep_text(rng), rng))
         argv = ["sweep", "w.toml", "--db", "w.db", "--quiet"]
+    for name in ("s.toml", "w.toml"):  # what a file input held, to show with a breach
+        if (folder / name).exists():
+            data = (folder / name).read_bytes()
+            base = set(fc.dotted_toml([(k, fc._toml(v)) for k, v in items]).splitlines())
+            try:
+                changed = [ln for ln in data.decode("utf-8-sig").splitlines() if ln not in base]
+            except UnicodeDecodeError:
+                changed = [repr(data[:80])]
+            argv = [*argv, "# " + " | ".join(changed)[:300]]
     before = files_under(folder)
     signal.alarm(limit_s)
     t0 = time.perf_counter()
     try:
-        res = call(*argv, cwd=folder)
+        res = call(*[a for a in argv if not a.startswith("# ")], cwd=folder)
     except Hang:
         return argv, "hang", "", time.perf_counter() - t0
     finally:
@@ -68,6 +79,12 @@ def one(kind: str, rng: random.Random, items, root: Path, limit_s: int):
         outcome = "leftover files"
     else:
         outcome = "ok"
+    if outcome != "ok" and KEEP is not None:  # the breach's inputs, to reproduce it
+        for name in ("s.toml", "w.toml"):
+            if (folder / name).exists():
+                (KEEP / f"{len(list(KEEP.iterdir()))}-{name}").write_bytes(
+                    (folder / name).read_bytes()
+                )
     return argv, outcome, res.err, dt
 
 
@@ -76,7 +93,10 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=1200)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--limit-s", type=int, default=120, help="time limit of one call (s)")
+    ap.add_argument("--keep", type=Path, default=None, help="copy the inputs of breaches here")
     args = ap.parse_args()
+    global KEEP
+    KEEP = args.keep
     signal.signal(signal.SIGALRM, _alarm)
     rng = random.Random(args.seed)
     items = fc.base_scenario_items()

@@ -282,12 +282,15 @@ def base_scenario_items(name: str = "paper_250m") -> list[tuple[str, Any]]:
 
 def _bad_for(value: Any, src: Source) -> str:
     if isinstance(value, bool):
-        return src.choice(BOOL_BAD)
-    if isinstance(value, int | float):
-        return src.choice(NUMBER_BAD)
-    if isinstance(value, str):
-        return src.choice(TEXT_BAD)
-    return src.choice(["5", '"x"', "true", "[[1]]", "{ t_s = -1 }"])
+        pool = BOOL_BAD
+    elif isinstance(value, int | float):
+        pool = NUMBER_BAD
+    elif isinstance(value, str):
+        pool = TEXT_BAD
+    else:
+        pool = ["5", '"x"', "true", "[[1]]", "{ t_s = -1 }"]
+    # Not the value it has: `inf` is bad for most fields but is the default of the MTBFs.
+    return src.choice([lit for lit in pool if lit != _toml(value)])
 
 
 def scenario_text(src: Source, items: list[tuple[str, Any]]) -> str:
