@@ -8,7 +8,8 @@ sweep's run, `--set`, the env's overrides) passes it before anything is built:
   cave.clearance_margin_m);
 - the mission's resolution is one a resting camera can reach (`mapping.standoff`);
 - rock falls name a passage the cave has, at a station along it;
-- planned losses name a mobile robot of the team.
+- planned losses name a mobile robot of the team;
+- the radio's model takes its `radio.params` (names and values), as the world will build it.
 A scenario with `cave.file` takes its geometry from the file, so the cave checks are left to
 the world that loads it.
 """
@@ -32,6 +33,7 @@ def check(sc: Scenario) -> None:
         _resolution_reachable(sc, robot.radius_m, spec)
         _rockfalls(sc, spec)
     _losses(sc)
+    _radio(sc)
 
 
 def _robot(sc: Scenario):
@@ -126,3 +128,18 @@ def _losses(sc: Scenario) -> None:
                 f"must be a mobile robot index in [0, {n - 3}] (team.n_robots = {n} counts "
                 "Base 0 and Base 1)",
             )
+
+
+def _radio(sc: Scenario) -> None:
+    from caveswarm.radio.links import make_link_model
+
+    radio = sc.radio
+    params: dict = dict(radio.params)
+    if radio.model == "disk_los":
+        params["range_m"] = radio.range_m
+    try:
+        make_link_model(radio.model, **params)  # as `World.reseed` builds it (its rng aside)
+    except ConfigError as exc:
+        name = exc.field.removeprefix("radio").lstrip(".")
+        field = "radio.range_m" if name == "range_m" else f"radio.params{'.' if name else ''}{name}"
+        raise ConfigError(field, exc.value, exc.allowed) from None

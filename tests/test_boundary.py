@@ -168,6 +168,10 @@ def test_command_values_refused(argv, words):
         ("faults.rockfalls=[{t_s=60, station_m=40, passage=3}]", "faults.rockfalls.0.passage"),
         ("faults.rockfalls=[{t_s=60, station_m=-1e9}]", "faults.rockfalls.0.station_m"),
         ("faults.losses=[{t_s=60, robot=9}]", "faults.losses.0.robot"),
+        ("radio.params={t_s=-1}", "radio.params"),  # found by the campaign: refused after the cave
+        ("radio.params.rate_bps=-1", "radio.params.rate_bps"),
+        ("mission.time_limit_s=1e300", "mission.time_limit_s"),
+        ("radio.range_m=1e-300", "radio.range_m"),
     ],
 )
 def test_scenario_combinations_refused_before_the_mission(setting, field):
