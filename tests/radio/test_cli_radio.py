@@ -35,8 +35,8 @@ def test_json_and_csv_agree():
 @pytest.mark.parametrize(
     "args, field",
     [
-        (("--range", "0"), "relays.range_m"),
-        (("--range", "nan"), "relays.range_m"),
+        (("--range", "0"), "--range"),
+        (("--range", "nan"), "--range"),
         (("--format", "yaml"), "relays.format"),
         (("--preset", "atlantis"), "cave.preset"),
         (("--length", "5"), "cave.length_m"),
