@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from caveswarm.env import parallel_env
 from caveswarm.env import spaces as sp
 from caveswarm.env.parallel import _template, fresh_world
+from caveswarm.errors import ConfigError
 from caveswarm.policies.bucket_brigade import BucketBrigade
 from caveswarm.policies.random import RandomTeam
 from caveswarm.sim.actions import Act, Actions
@@ -139,8 +140,9 @@ def test_infeasible_action_is_a_reported_hold():
     assert all(infos[a]["refused"] for a in infos)
     assert not penv.world.log.select(outcome="refused")
     assert len(penv.world.log.select(action="hold", outcome="started")) == len(infos)
-    obs, rew, term, trunc, infos = penv.step({a: 99 for a in penv.agents})  # out of range
-    assert all(infos[a]["refused"] for a in infos)
+    # Not an action of the space at all: an error, not a hold (env/validate.py).
+    with pytest.raises(ConfigError, match="must be a whole number in"):
+        penv.step({a: 99 for a in penv.agents})
 
 
 def test_box_actions():
