@@ -10,7 +10,7 @@ from pathlib import Path
 
 import click
 
-from caveswarm.errors import ConfigError
+from caveswarm.outputs import check_output
 
 
 def _csv(value: str | None) -> list[str] | None:
@@ -73,7 +73,7 @@ def sweep_cmd(
 ) -> None:
     """Run the sweep FILE; runs already in the database are skipped (resume by rerunning)."""
     from caveswarm.sweep.grid import load_sweep, with_run
-    from caveswarm.sweep.runner import check_options, run_sweep
+    from caveswarm.sweep.runner import check_options, resolve_target, run_sweep
     from caveswarm.sweep.store import Store
 
     sweep = load_sweep(file)
@@ -94,8 +94,10 @@ def sweep_cmd(
             )
         return
     check_options(backend, workers, limit, address)
+    resolve_target(sweep.run)  # importable, before anything is created
     if default_db:
         db.parent.mkdir(exist_ok=True)
+    check_output(db, "--db")
     s = run_sweep(
         sweep,
         db,
@@ -160,13 +162,10 @@ def report_cmd(
     """Tables and figures from a sweep's RESULTS database (replicates: mean ± spread)."""
     from caveswarm.sweep import report
 
-    if plot is not None and plot.suffix.lower() not in (".png", ".pdf", ".svg"):
-        raise ConfigError("--plot", str(plot), "suffix must be .png, .pdf or .svg")
-    for field, path in (("--output", output), ("--plot", plot)):
-        if path is not None and not path.resolve().parent.is_dir():
-            raise ConfigError(
-                field, str(path), f"its folder {path.resolve().parent} does not exist"
-            )
+    if output is not None:
+        check_output(output, "--output")
+    if plot is not None:
+        check_output(plot, "--plot", suffixes=(".png", ".pdf", ".svg"))
     text = report.table(results, metrics=_csv(table_), group_by=_csv(group_by), fmt=fmt)
     if output is not None:
         report.write_atomic(output, lambda tmp: tmp.write_text(text))
