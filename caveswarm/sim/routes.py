@@ -31,14 +31,41 @@ def next_waypoint(cave: Cave, passage: int, station: float, goal_passage: int,
     return goal_passage, min(max_hop_m, goal_station)
 
 
+# A resting robot may come this close to rock (m) before it counts as overlapping it: the hop
+# planner's own tolerance for a target on the floor (HopConfig.contact_tol_m).
+CONTACT_TOL_M = 0.03
+# Lateral steps tried, as fractions of the floor half width, when the asked point overlaps rock.
+_SIDESTEPS = (0.25, -0.25, 0.5, -0.5, 0.75, -0.75)
+
+
 def resting_point(cave: Cave, passage: int, station: float, offset_m: float,
                   radius_m: float) -> np.ndarray:
-    """Centre of a robot resting on the floor at a station and lateral offset of a passage."""
+    """Centre of a robot resting on the floor at a station and lateral offset of a passage.
+
+    Where a robot there would overlap rock (the flank of a boulder on the centreline, which
+    the hop planner refuses as a landing), the nearest clear place across the passage at the
+    same station is taken instead; if there is none, the asked point."""
     p = cave.passages[passage]
     s = float(np.clip(station, p.station_m[0], p.station_m[-1]))
     point = cave.floor_point(s, passage, offset_m)[0]
     point[2] += radius_m
-    return point
+    if not np.isfinite(point[2]) or _clear(cave, point[None], radius_m)[0]:
+        return point
+    half = 0.5 * cave.spec.floor_fraction * float(np.interp(s, p.station_m, p.width_m))
+    offsets = [offset_m + f * half for f in _SIDESTEPS if abs(offset_m + f * half) < half]
+    if not offsets:
+        return point
+    alt = cave.floor_point(np.full(len(offsets), s), passage, np.array(offsets))
+    alt[:, 2] += radius_m
+    ok = np.isfinite(alt[:, 2])
+    ok[ok] = _clear(cave, alt[ok], radius_m)
+    return alt[int(np.argmax(ok))] if ok.any() else point
+
+
+def _clear(cave: Cave, points: np.ndarray, radius_m: float) -> np.ndarray:
+    """Robots resting at `points` (finite) keep clear of rock: as the hop planner asks."""
+    need = radius_m - CONTACT_TOL_M
+    return cave.clearance(points, upto=need) >= need - 1e-9
 
 
 def route(cave: Cave, start: np.ndarray, goal: np.ndarray, max_hop_m: float,
