@@ -15,24 +15,18 @@ from __future__ import annotations
 import numpy as np
 
 from caveswarm.errors import ConfigError
+from caveswarm.policies.chain import ARRIVE_M, chain_slots, toward
 from caveswarm.policies.moves import PaperStops, StopPlanner, sweep_key
-from caveswarm.radio.relays import plan_relays
 from caveswarm.sim.actions import Act, Actions, kind_in
-from caveswarm.sim.routes import next_waypoint, resting_point
 from caveswarm.sim.world import ACTIVE, FAILED, STOWED, World
 
 # Hops are at most this long (m): the paper's relay spacing, so hop costs match its t_h1.
 MAX_HOP_M = 30.0
 WAIT_S = 10.0
-# Landing is not exact, and the relay chain of eq. 7 spaces relays at the full radio range: a
-# chain shrunk by this much per link (m), with relays re-hopping until they stand within half of
-# it of their slot, keeps every link inside the range.
-SHRINK_PER_LINK_M = 0.1
 # A robot that has moved this often toward one goal without reaching it gives that goal up.
 MAX_MOVES_PER_GOAL = 8
 # Below this much propellant a mapper stops mapping (a few short hops' worth) and relays.
 MIN_MAPPING_FUEL_KG = 0.02
-ARRIVE_M = 0.5 * SHRINK_PER_LINK_M
 
 
 class BucketBrigade:
@@ -50,19 +44,9 @@ class BucketBrigade:
         self.finished = False
 
     def reset(self, world: World) -> None:
-        cave = world.cave
-        plan = plan_relays(cave, range_m=world.scenario.radio.range_m)
-        in_cave = plan.passage >= 0  # shaft relays (deep shafts) are not modelled as hops
-        self.slot_passage = plan.passage[in_cave].astype(int)
-        self.slot_station = plan.station_m[in_cave].copy()
-        for p in np.unique(self.slot_passage):
-            sel = np.flatnonzero(self.slot_passage == p)
-            self.slot_station[sel] -= SHRINK_PER_LINK_M * (1 + np.argsort(np.argsort(
-                self.slot_station[sel])))
-        r = world.robot.radius_m
-        self.slot_point = np.array([resting_point(cave, int(p), float(s), 0.0, r)
-                                    for p, s in zip(self.slot_passage, self.slot_station,
-                                                    strict=True)]).reshape(-1, 3)
+        chain = chain_slots(world)
+        self.slot_passage, self.slot_station = chain.passage, chain.station_m
+        self.slot_point = chain.point
         # Robots beyond the chain's slots are mappers (at least one: the explorer); each maps
         # its own stretch of the sweep, a share of equal target area.
         n_map = max(1, world.n - len(self.slot_station))
@@ -227,16 +211,7 @@ class BucketBrigade:
     def _toward(self, world: World, i: int, passage: int, station: float,
                 point: np.ndarray) -> np.ndarray | None:
         """The next hop target of robot i on its way to `point` (None: already there)."""
-        pos = world.pos[i]
-        if np.linalg.norm(pos - point) < ARRIVE_M:
-            return None
-        s, _, p = world.cave.locate(pos[None])
-        cap = float(self.hop_cap[i])
-        if int(p[0]) == passage and abs(float(s[0]) - station) <= cap and \
-                np.linalg.norm(pos[:2] - point[:2]) <= cap:
-            return point
-        wp, ws = next_waypoint(world.cave, int(p[0]), float(s[0]), passage, station, cap)
-        return resting_point(world.cave, wp, ws, 0.0, world.robot.radius_m)
+        return toward(world, i, passage, station, point, float(self.hop_cap[i]))
 
     def _stays_connected(self, world: World, e: int, target: np.ndarray) -> bool:
         """True if some other node with a route to Base 0 is within range and sight of target."""

@@ -68,6 +68,16 @@ class StopPlanner:
     def _open(self) -> np.ndarray:
         return ~(self.tried | self.world.imaged[self.faces])
 
+    def open_faces(self) -> np.ndarray:
+        """Face indices (into the coverage map) still to image: not imaged, not yet tried."""
+        return self.faces[self._open()]
+
+    def hand_over(self) -> np.ndarray:
+        """Give up the rest of the plan: its open faces (as `open_faces`), all now tried here."""
+        out = self.open_faces()
+        self.tried[:] = True
+        return out
+
     def next_stop(self) -> tuple[int, np.ndarray] | None:
         """(passage, resting point) of the next panorama, or None when nothing is left open."""
         while True:

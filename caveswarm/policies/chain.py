@@ -1,0 +1,72 @@
+"""The relay chain a scripted team holds: slots on the floor, and how to hop toward a place.
+
+Shared by the bucket brigade and the fuel-aware team. The slots are the relays of
+`radio.relays.plan_relays` (in range and sight of each other, so bends take more of them),
+moved slightly toward the base so that landing errors never stretch a link past the range.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from caveswarm.radio.relays import plan_relays
+from caveswarm.sim.routes import next_waypoint, resting_point
+
+# Landing is not exact, and the relay chain of eq. 7 spaces relays at the full radio range: a
+# chain shrunk by this much per link (m), with relays re-hopping until they stand within half of
+# it of their slot, keeps every link inside the range.
+SHRINK_PER_LINK_M = 0.1
+ARRIVE_M = 0.5 * SHRINK_PER_LINK_M
+
+
+@dataclass(frozen=True)
+class ChainSlots:
+    """K relay slots in chain order from Base 1: passage (K,), station_m (K,), point (K, 3)
+    (a resting place on the floor), parent (K,): the slot each one hears, -1 for Base 1."""
+
+    passage: np.ndarray
+    station_m: np.ndarray
+    point: np.ndarray
+    parent: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.passage.size)
+
+
+def chain_slots(world) -> ChainSlots:
+    """The slots of the chain the world's cave needs at its radio range (shaft relays left out:
+    robots cannot stand in a vertical shaft)."""
+    cave = world.cave
+    plan = plan_relays(cave, range_m=world.scenario.radio.range_m)
+    in_cave = plan.passage >= 0
+    passage = plan.passage[in_cave].astype(int)
+    station = plan.station_m[in_cave].copy()
+    for p in np.unique(passage):
+        sel = np.flatnonzero(passage == p)
+        station[sel] -= SHRINK_PER_LINK_M * (1 + np.argsort(np.argsort(station[sel])))
+    r = world.robot.radius_m
+    point = np.array([resting_point(cave, int(p), float(s), 0.0, r)
+                      for p, s in zip(passage, station, strict=True)]).reshape(-1, 3)
+    # Parents as indices among the slots kept (a shaft relay or a base: -1).
+    index = np.full(plan.passage.size, -1)
+    index[in_cave] = np.arange(int(in_cave.sum()))
+    links = plan.links_to[in_cave]
+    parent = np.where(links >= 0, index[np.maximum(links, 0)], -1)
+    return ChainSlots(passage, station, point, parent)
+
+
+def toward(world, i: int, passage: int, station: float, point: np.ndarray,
+           cap: float) -> np.ndarray | None:
+    """The next hop target (at most `cap` m on) of robot i on its way to `point` on `passage`
+    at `station` (None: already there)."""
+    pos = world.pos[i]
+    if np.linalg.norm(pos - point) < ARRIVE_M:
+        return None
+    s, _, p = world.cave.locate(pos[None])
+    if int(p[0]) == passage and abs(float(s[0]) - station) <= cap and \
+            np.linalg.norm(pos[:2] - point[:2]) <= cap:
+        return point
+    wp, ws = next_waypoint(world.cave, int(p[0]), float(s[0]), passage, station, cap)
+    return resting_point(world.cave, wp, ws, 0.0, world.robot.radius_m)
