@@ -64,7 +64,7 @@ def _policy_names() -> list[str]:
 @click.option(
     "--policy",
     default=None,
-    help="team policy: bucket_brigade, frontier or random [default: the scenario's]",
+    help="team policy: bucket_brigade, fuel_aware, frontier or random [default: the scenario's]",
 )
 @click.option("--seed", type=int, default=None, help="random seed [default: the scenario's]")
 @click.option(
@@ -134,10 +134,15 @@ def simulate_cmd(
         run_world(world, team_policy, progress=progress)
     finally:
         progress.close()
+    from caveswarm.sim.diagnosis import diagnose
+
     summary = world.summary()
-    click.echo(render_summary(sc, summary))
+    diagnosis = diagnose(world, scenario)
+    click.echo(render_summary(sc, summary, diagnosis))
     if out_dir is not None:
-        written = write_outputs(world, sc, summary, out_dir, recorder, not no_animation)
+        written = write_outputs(
+            world, sc, summary, out_dir, recorder, not no_animation, diagnosis=diagnosis
+        )
         click.echo(f"wrote {len(written)} files to {out_dir}: {', '.join(written)}")
 
 
@@ -180,8 +185,9 @@ def _hms(t_s: float) -> str:
     return f"{t // 3600:d}:{t // 60 % 60:02d}:{t % 60:02d}"
 
 
-def render_summary(sc, s: dict[str, Any]) -> str:
-    """The summary table printed after a mission."""
+def render_summary(sc, s: dict[str, Any], diagnosis: dict[str, Any] | None = None) -> str:
+    """The summary table printed after a mission; with a `sim.diagnosis` of a mission short
+    of its goal, the limits it ran into, how far it got and the `plan` command to try."""
     rows = [
         ("scenario", f"{sc.name} (seed {sc.seed}, policy {sc.mission.policy})"),
         ("outcome", s["outcome"]),
@@ -207,12 +213,21 @@ def render_summary(sc, s: dict[str, Any]) -> str:
         ("hops, panoramas", f"{s['hops']}, {s['panoramas']}"),
         ("failures", f"{s['failed']} robots failed, {s['hard_landings']} hard landings"),
     ]
+    if diagnosis is not None and not diagnosis["goal_reached"]:
+        rows += [("limit", lim["text"]) for lim in diagnosis["limits"]]
+        rows += [("got to", diagnosis["reach"]["text"]), ("try", diagnosis["suggest"])]
     width = max(len(k) for k, _ in rows)
     return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
 
 
 def write_outputs(
-    world, sc, summary: dict[str, Any], out_dir: Path, recorder, animation: bool
+    world,
+    sc,
+    summary: dict[str, Any],
+    out_dir: Path,
+    recorder,
+    animation: bool,
+    diagnosis: dict[str, Any] | None = None,
 ) -> list[str]:
     """Every output into a staging folder beside `out_dir`, then moved in: an interrupted run
     leaves no half-written folder (and each file is replaced whole)."""
@@ -226,6 +241,7 @@ def write_outputs(
             "summary": _jsonable(summary),
             "time_breakdown_robot_s": world.time_breakdown(),
             "steps": getattr(world, "steps", None),
+            "diagnosis": diagnosis,
         }
         (stage / "summary.json").write_text(json.dumps(record, indent=2, sort_keys=True) + "\n")
         world.log.save(stage / "events.jsonl")
