@@ -214,7 +214,7 @@ class FuelAwareTeam:
             if r < 0:
                 self.abandoned[k] = True
                 continue
-            self.holder[k], self.home[r] = k, k
+            self.holder[k], self.home[r] = r, k
             self._give_back(world, r)
             self.state[r] = RETURNING
             self.moves[r] = 0

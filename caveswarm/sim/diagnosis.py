@@ -19,9 +19,9 @@ import numpy as np
 
 from caveswarm.sim.world import FAILED, STOWED
 
-# Below this share of a full load a robot counts as out of propellant (a 5 % load is a few
-# short hops: too little to image with and get anywhere).
-LOW_FUEL_FRACTION = 0.05
+# Below this share of a full load a robot counts as out of propellant (a tenth of a load is a
+# few short hops: too little to image with and get anywhere).
+LOW_FUEL_FRACTION = 0.1
 _MAX_LISTED = 8
 
 
