@@ -2,7 +2,8 @@
 
 Shared by the bucket brigade and the fuel-aware team. The slots are the relays of
 `radio.relays.plan_relays` (in range and sight of each other, so bends take more of them),
-moved slightly toward the base so that landing errors never stretch a link past the range.
+moved slightly toward the base so that landing errors never stretch a link past the range
+(`chain_slots`).
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from caveswarm.radio.relays import plan_relays
-from caveswarm.sim.routes import next_waypoint, resting_point
+from caveswarm.sim.routes import is_clear, next_waypoint, resting_point
 
 # Landing is not exact, and the relay chain of eq. 7 spaces relays at the full radio range: a
 # chain shrunk by this much per link (m), with relays re-hopping until they stand within half of
@@ -37,24 +38,46 @@ class ChainSlots:
 
 def chain_slots(world) -> ChainSlots:
     """The slots of the chain the world's cave needs at its radio range (shaft relays left out:
-    robots cannot stand in a vertical shaft)."""
+    robots cannot stand in a vertical shaft).
+
+    Each slot is a resting place on the floor, taken in chain order (every slot after the one
+    it hears): at the planned station, or as little nearer the base along its passage as makes
+    the link to its (already placed) parent at most the range less SHRINK_PER_LINK_M and in
+    line of sight between the robots' centres, where the antennas are. On a straight tube that
+    is the plan shrunk by 0.1 m a link; at a bend it keeps the sight line the plan found,
+    which a fixed shift of the stations could lose."""
     cave = world.cave
     plan = plan_relays(cave, range_m=world.scenario.radio.range_m)
     in_cave = plan.passage >= 0
     passage = plan.passage[in_cave].astype(int)
     station = plan.station_m[in_cave].copy()
-    for p in np.unique(passage):
-        sel = np.flatnonzero(passage == p)
-        station[sel] -= SHRINK_PER_LINK_M * (1 + np.argsort(np.argsort(station[sel])))
-    r = world.robot.radius_m
-    point = np.array([resting_point(cave, int(p), float(s), 0.0, r)
-                      for p, s in zip(passage, station, strict=True)]).reshape(-1, 3)
     # Parents as indices among the slots kept (a shaft relay or a base: -1).
     index = np.full(plan.passage.size, -1)
     index[in_cave] = np.arange(int(in_cave.sum()))
     links = plan.links_to[in_cave]
     parent = np.where(links >= 0, index[np.maximum(links, 0)], -1)
+    reach = world.scenario.radio.range_m - SHRINK_PER_LINK_M
+    r = world.robot.radius_m
+    point = np.zeros((passage.size, 3))
+    for k in range(passage.size):  # plan order: a parent comes before the slots that hear it
+        hears = cave.base1 if parent[k] < 0 else point[parent[k]]
+        station[k], point[k] = _place(cave, int(passage[k]), float(station[k]), hears, reach, r)
     return ChainSlots(passage, station, point, parent)
+
+
+def _place(cave, passage: int, station: float, hears: np.ndarray, reach: float,
+           radius_m: float) -> tuple[float, np.ndarray]:
+    """(station, resting point) of a slot: the first, from `station` back toward the start
+    of its passage in SHRINK_PER_LINK_M steps, where a robot rests clear of rock (not against
+    the end wall), within `reach` of `hears` and in its sight."""
+    start = float(cave.passages[passage].station_m[0])
+    n = int(np.ceil(max(station - start, 0.0) / SHRINK_PER_LINK_M)) + 1
+    for s in station - SHRINK_PER_LINK_M * np.arange(n):
+        q = resting_point(cave, passage, float(s), 0.0, radius_m)
+        if np.isfinite(q).all() and np.linalg.norm(q - hears) <= reach + 1e-9 and \
+                is_clear(cave, q[None], radius_m)[0] and not cave.occluded(q[None], hears[None])[0]:
+            return float(s), q
+    return station, resting_point(cave, passage, station, 0.0, radius_m)
 
 
 def toward(world, i: int, passage: int, station: float, point: np.ndarray,

@@ -17,10 +17,12 @@ work is done and which still has propellant takes pooled work it can afford, the
 propellant first. So robots never run dry away from their slot, where a gap would cut the radio
 path of everyone farther out.
 
-When a relay fails (or cannot reach its slot), the spare with the most propellant that can
-reach the empty slot takes it; with no spare, the relay at the far end of that passage closes
-the gap (the far end is then out of reach, but the chain behind it holds). Robots out of the
-chain stay where they stopped and relay from there.
+Where robots can fail (the scenario schedules faults), the robots beyond the chain do not
+map: they wait stowed on the rim with full tanks (`reserves="auto"`, or give a number). When
+a relay fails (or cannot reach its slot), the spare with the most propellant that can reach
+the empty slot takes it, reserves first; with no spare, the relay at the far end of that
+passage closes the gap (the far end is then out of reach, but the chain behind it holds).
+Robots out of the chain stay where they stopped and relay from there.
 """
 
 from __future__ import annotations
@@ -53,12 +55,17 @@ STATE_NAMES = ("mapping", "returning", "holding", "stranded")
 class FuelAwareTeam:
     name = "fuel_aware"
 
-    def __init__(self, max_hop_m: float = MAX_HOP_M, safety: float = SAFETY):
+    def __init__(self, max_hop_m: float = MAX_HOP_M, safety: float = SAFETY,
+                 reserves: int | str = "auto"):
         if not 0.5 <= max_hop_m <= 200.0:
             raise ConfigError("mission.policy_params.max_hop_m", max_hop_m,
                               "must be in [0.5, 200] m")
         if not 1.0 <= safety <= 5.0:
             raise ConfigError("mission.policy_params.safety", safety, "must be in [1, 5]")
+        if reserves != "auto" and not (isinstance(reserves, int) and reserves >= 0):
+            raise ConfigError("mission.policy_params.reserves", reserves,
+                              'must be "auto" or a whole number >= 0')
+        self.reserves = reserves
         self.max_hop_m = float(max_hop_m)
         self.safety = float(safety)
         self.finished = False
@@ -76,7 +83,15 @@ class FuelAwareTeam:
         self.abandoned = np.zeros(k_slots, bool)  # slots nobody can hold any more
         self.abandoned[held:] = True
         self.state = np.full(n, MAPPING, np.int64)
-        self.plan: list[StopPlanner | None] = self._cells(world, held)
+        spare = n - held
+        if self.reserves == "auto":
+            n_reserve = spare if _faults_scheduled(world.scenario.faults) else 0
+        else:
+            n_reserve = min(int(self.reserves), spare)
+        self.reserve = np.zeros(n, bool)  # waiting stowed on the rim until a slot needs them
+        self.reserve[n - n_reserve:] = n_reserve > 0
+        self.state[self.reserve] = HOLDING
+        self.plan: list[StopPlanner | None] = self._cells(world, held, n - n_reserve)
         self.pool: list[StopPlanner] = []
         self.pool_version = 0  # bumped when work enters the pool
         self.pool_seen = np.full(n, -1, np.int64)  # the version each robot last looked at
@@ -96,12 +111,13 @@ class FuelAwareTeam:
         trip = self.fuel.route_kg(self.fuel.path_m(foot, slot_points), full)
         return np.maximum(full - 0.05 * full - self.safety * trip - MARGIN_KG, 1e-3)
 
-    def _cells(self, world: World, held: int) -> list[StopPlanner | None]:
-        """Every robot's share of the target walls (see the module doc)."""
-        n = world.n
+    def _cells(self, world: World, held: int, n: int) -> list[StopPlanner | None]:
+        """The share of the target walls of each of the first n robots (see the module
+        doc); none for the others (reserves)."""
         faces = np.flatnonzero(world.target_mask)
+        plans: list[StopPlanner | None] = [None] * world.n
         if faces.size == 0:
-            return [None] * n
+            return plans
         cov = world.coverage
         if held == 0:  # no chain needed (the cave is in Base 1's reach): one cell for all
             cell = np.zeros(faces.size, np.int64)
@@ -121,7 +137,6 @@ class FuelAwareTeam:
             workers[k].append(r)
             budget[k] += spend[k]
         key = sweep_key(world)[faces]
-        plans: list[StopPlanner | None] = [None] * n
         for k, robots in enumerate(workers):
             mine = np.flatnonzero(cell == k)
             if mine.size == 0 or not robots:
@@ -223,9 +238,13 @@ class FuelAwareTeam:
         """A robot to hold slot k: the spare with the most propellant that can get there, else
         the holder of the far end of k's passage (a slot no other slot hears through)."""
         point = self.chain.point[k]
-        ok = alive & (self.home < 0) & (self.state != STRANDED) & (world.status == ACTIVE)
-        for r in np.flatnonzero(ok)[np.argsort(-world.fuel_kg[ok], kind="stable")]:
-            if self._affords(world, int(r), (world.pos[r], point)):
+        ok = alive & (self.home < 0) & (self.state != STRANDED) & \
+            ((world.status == ACTIVE) | self.reserve)
+        order = np.lexsort((-world.fuel_kg[ok], ~self.reserve[ok]))  # reserves, then most fuel
+        for r in np.flatnonzero(ok)[order]:
+            start = world.cave.base1 if world.status[r] == STOWED else world.pos[r]
+            if self._affords(world, int(r), (start, point)):
+                self.reserve[r] = False
                 return int(r)
         same = (self.chain.passage == self.chain.passage[k]) & \
             (self.chain.station_m > self.chain.station_m[k]) & (self.holder >= 0)
@@ -250,8 +269,8 @@ class FuelAwareTeam:
         refused = moving & ~moved
         self.hop_cap[refused] = np.maximum(self.hop_cap[refused] / 2.0, 1.0)
         self.hop_cap[moving & moved] = self.max_hop_m
-        actions.set(np.flatnonzero(free & (world.status == STOWED)), Act.DESCEND)
         self._keep_chain(world)
+        actions.set(np.flatnonzero(free & (world.status == STOWED) & ~self.reserve), Act.DESCEND)
         for i in np.flatnonzero(free & (world.status == ACTIVE)).tolist():
             if world.last_refusal[i] == "not_enough_propellant" and self.state[i] != HOLDING:
                 self._give_back(world, i)
@@ -267,7 +286,9 @@ class FuelAwareTeam:
             if self.state[i] in (HOLDING, STRANDED) and actions.kind[i] == Act.NONE:
                 actions.set(i, Act.IDLE)
         settled = (self.state == HOLDING) | (self.state == STRANDED) | (world.status == FAILED)
-        self.finished = bool(settled.all() and (free | (world.status == FAILED)).all())
+        waiting = self.reserve & (world.status == STOWED)
+        self.finished = bool(settled.all() and (free | (world.status == FAILED)).all()
+                             and ((world.status != STOWED) | waiting).all())
         self.last_order = np.where(free, actions.kind, self.last_order)
         self.moves += free & kind_in(actions.kind, Act.HOP, Act.TRAVEL)
         self.last_pos = world.pos.copy()
@@ -343,3 +364,9 @@ class FuelAwareTeam:
             actions.set(i, Act.PANORAMA if self.state[i] == MAPPING else Act.IDLE)
         else:
             actions.set(i, Act.HOP, target)
+
+
+def _faults_scheduled(faults) -> bool:
+    """Does the scenario let robots fail (random failures, hard-landing damage, losses)?"""
+    return (np.isfinite(faults.robot_mtbf_s) or faults.hard_landing_failure_prob > 0.0
+            or bool(faults.losses))

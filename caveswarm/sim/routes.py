@@ -49,7 +49,7 @@ def resting_point(cave: Cave, passage: int, station: float, offset_m: float,
     s = float(np.clip(station, p.station_m[0], p.station_m[-1]))
     point = cave.floor_point(s, passage, offset_m)[0]
     point[2] += radius_m
-    if not np.isfinite(point[2]) or _clear(cave, point[None], radius_m)[0]:
+    if not np.isfinite(point[2]) or is_clear(cave, point[None], radius_m)[0]:
         return point
     half = 0.5 * cave.spec.floor_fraction * float(np.interp(s, p.station_m, p.width_m))
     offsets = [offset_m + f * half for f in _SIDESTEPS if abs(offset_m + f * half) < half]
@@ -58,11 +58,11 @@ def resting_point(cave: Cave, passage: int, station: float, offset_m: float,
     alt = cave.floor_point(np.full(len(offsets), s), passage, np.array(offsets))
     alt[:, 2] += radius_m
     ok = np.isfinite(alt[:, 2])
-    ok[ok] = _clear(cave, alt[ok], radius_m)
+    ok[ok] = is_clear(cave, alt[ok], radius_m)
     return alt[int(np.argmax(ok))] if ok.any() else point
 
 
-def _clear(cave: Cave, points: np.ndarray, radius_m: float) -> np.ndarray:
+def is_clear(cave: Cave, points: np.ndarray, radius_m: float) -> np.ndarray:
     """Robots resting at `points` (finite) keep clear of rock: as the hop planner asks."""
     need = radius_m - CONTACT_TOL_M
     return cave.clearance(points, upto=need) >= need - 1e-9
