@@ -22,6 +22,8 @@ SHORT = [
     "--set",
     "mission.resolution_mm2_per_px=50",
     "--set",
+    "mission.policy=bucket_brigade",
+    "--set",
     "mission.policy_params.stops=paper",
 ]
 OUTPUTS = {

@@ -20,7 +20,7 @@ from caveswarm.sim.world import FAILED, World
 
 def scenario(**overrides) -> Scenario:
     base = {"cave.length_m": 120.0, "team.n_robots": 6, "mission.resolution_mm2_per_px": 30.0,
-            "mission.policy_params": {"stops": "paper"}}
+            "mission.policy": "bucket_brigade", "mission.policy_params": {"stops": "paper"}}
     return Scenario.load("paper_250m").with_overrides({**base, **overrides})
 
 
@@ -199,7 +199,8 @@ def test_bad_actions_and_finished_world_raise():
 
 def test_bucket_brigade_maps_the_250m_paper_cave_fully():
     s = Scenario.load("paper_250m").with_overrides({
-        "mission.resolution_mm2_per_px": 50.0, "team.propellant_limit": False})
+        "mission.resolution_mm2_per_px": 50.0, "team.propellant_limit": False,
+        "mission.policy": "bucket_brigade"})
     m = run_mission(s)
     assert m["outcome"] == "complete"
     assert m["delivered_fraction"] >= 0.95

@@ -18,6 +18,7 @@ SHORT = {
     "cave.length_m": 120,
     "team.n_robots": 6,
     "mission.resolution_mm2_per_px": 50,
+    "mission.policy": "bucket_brigade",
     "mission.policy_params.stops": "paper",
 }
 
