@@ -177,7 +177,10 @@ class BucketBrigade:
         stuck = stuck or self.moves[e] > MAX_MOVES_PER_GOAL
         if self.last_order[e] == Act.PANORAMA or stuck:
             # Done there, or no way to get there (blocked, out of propellant): move on.
-            plan.mark_done(world.pos[e])
+            if self.last_order[e] == Act.PANORAMA:
+                plan.mark_done(world.pos[e])
+            else:
+                plan.give_up_stop()
             self.stop[e] = None
             self.hop_cap[e] = self.max_hop_m
             self.moves[e] = 0
@@ -194,7 +197,8 @@ class BucketBrigade:
             actions.set(e, Act.PANORAMA)
             return
         station = float(world.cave.locate(point[None])[0][0])
-        if np.linalg.norm(world.pos[e] - point) > self.hop_cap[e] and \
+        refused = self.hop_cap[e] < self.max_hop_m  # the last move was refused: hop instead
+        if np.linalg.norm(world.pos[e] - point) > self.hop_cap[e] and not refused and \
                 self._stays_connected(world, e, point):
             actions.set(e, Act.TRAVEL, point)  # far but in reach of the chain: go in one go
             return
@@ -204,6 +208,7 @@ class BucketBrigade:
         elif relays_moving:
             actions.set(e, Act.HOLD, duration_s=WAIT_S)  # the next relay is on its way
         else:  # no relay will come: this stop is out of radio reach
+            plan.give_up_stop()
             plan.mark_done(point)
             self.stop[e] = None
             actions.set(e, Act.IDLE)

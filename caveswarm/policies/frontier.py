@@ -51,8 +51,11 @@ class FrontierTeam:
         buffered = world.transport.buffered()[2:]
         for i in np.flatnonzero(free & (world.status == ACTIVE)):
             plan = self.planners[i]
-            if self.last_order[i] == Act.PANORAMA or refused[i]:
+            if self.last_order[i] == Act.PANORAMA:
                 plan.mark_done(world.pos[i])
+                self.stop[i] = None
+            elif refused[i]:
+                plan.give_up_stop()
                 self.stop[i] = None
             if self.stop[i] is None and not self.mapped[i]:
                 self.stop[i] = plan.next_stop()

@@ -311,8 +311,10 @@ class FuelAwareTeam:
         stuck = (refused and self.hop_cap[i] <= 1.0) or self.moves[i] > MAX_MOVES_PER_GOAL
         plan = self.plan[i]
         if self.last_order[i] == Act.PANORAMA or stuck:
-            if plan is not None:  # done there, or no way to get there: move on
+            if plan is not None and self.last_order[i] == Act.PANORAMA:
                 plan.mark_done(world.pos[i])
+            elif plan is not None:  # no way to get there: never that stop again
+                plan.give_up_stop()
             self.stop[i] = None
             self.hop_cap[i] = self.max_hop_m
             self.moves[i] = 0

@@ -49,7 +49,9 @@ class StopPlanner:
         self.rest = world.rest_points
         self.rest_tangent = world.rest_tangents
         self.rest_tree = cKDTree(self.rest)
+        self.banned = np.zeros(len(self.rest), bool)  # stops found out of reach
         self._frontier: int | None = None
+        self._stop: int | None = None
 
     def _seen(self, points: np.ndarray, tangents: np.ndarray) -> list[np.ndarray]:
         """For each resting point, the target faces (indices into self.faces) it could image."""
@@ -64,6 +66,16 @@ class StopPlanner:
         self.tried[self._seen(pos, self.world.tangent_at(pos))[0]] = True
         if self._frontier is not None:
             self.tried[self._frontier] = True
+
+    def give_up_stop(self) -> None:
+        """The last stop returned cannot be reached (refused hops, no radio reach): it is never
+        offered again, and the faces it was for are imaged from another stop, or skipped when
+        no other stop sees them. (Marking only the faces seen from where the robot stood left
+        the same stop the best one for the next open face, and a mapper asked for it over and
+        over, one face at a time.)"""
+        if self._stop is not None:
+            self.banned[self._stop] = True
+            self._stop = None
 
     def _open(self) -> np.ndarray:
         return ~(self.tried | self.world.imaged[self.faces])
@@ -86,6 +98,7 @@ class StopPlanner:
                 return None
             f = idx[0]
             near = np.asarray(self.rest_tree.query_ball_point(self.centroids[f], self.range_m))
+            near = near[~self.banned[near]] if near.size else near
             covers = near[rig_sees(self.world.rig, self.range_m, self.rest[near],
                                    self.rest_tangent[near],
                                    np.repeat(self.centroids[f][None], near.size, axis=0))] \
@@ -98,6 +111,7 @@ class StopPlanner:
             gain = np.array([self.area[h][open_[h]].sum() for h in seen])
             best = covers[int(np.argmax(gain))]
             self._frontier = f
+            self._stop = int(best)
             return int(self.passage[f]), self.rest[best]
 
 
@@ -127,6 +141,9 @@ class PaperStops:
 
     def mark_done(self, position: np.ndarray) -> None:
         """Nothing to learn: the plan is fixed."""
+
+    def give_up_stop(self) -> None:
+        """Nothing to learn: the next stop is the next of the plan anyway."""
 
     def next_stop(self) -> tuple[int, np.ndarray] | None:
         if self._next >= len(self.stops):
