@@ -65,8 +65,9 @@ def chain_slots(world) -> ChainSlots:
     return ChainSlots(passage, station, point, parent)
 
 
-def _place(cave, passage: int, station: float, hears: np.ndarray, reach: float,
-           radius_m: float) -> tuple[float, np.ndarray]:
+def _place(
+    cave, passage: int, station: float, hears: np.ndarray, reach: float, radius_m: float
+) -> tuple[float, np.ndarray]:
     """(station, resting point) of a slot: the first, from `station` back toward the start
     of its passage in SHRINK_PER_LINK_M steps, where a robot rests clear of rock (not against
     the end wall), within `reach` of `hears` and in its sight."""
@@ -74,22 +75,30 @@ def _place(cave, passage: int, station: float, hears: np.ndarray, reach: float,
     n = int(np.ceil(max(station - start, 0.0) / SHRINK_PER_LINK_M)) + 1
     for s in station - SHRINK_PER_LINK_M * np.arange(n):
         q = resting_point(cave, passage, float(s), 0.0, radius_m)
-        if np.isfinite(q).all() and np.linalg.norm(q - hears) <= reach + 1e-9 and \
-                is_clear(cave, q[None], radius_m)[0] and not cave.occluded(q[None], hears[None])[0]:
+        if (
+            np.isfinite(q).all()
+            and np.linalg.norm(q - hears) <= reach + 1e-9
+            and is_clear(cave, q[None], radius_m)[0]
+            and not cave.occluded(q[None], hears[None])[0]
+        ):
             return float(s), q
     return station, resting_point(cave, passage, station, 0.0, radius_m)
 
 
-def toward(world, i: int, passage: int, station: float, point: np.ndarray,
-           cap: float) -> np.ndarray | None:
+def toward(
+    world, i: int, passage: int, station: float, point: np.ndarray, cap: float
+) -> np.ndarray | None:
     """The next hop target (at most `cap` m on) of robot i on its way to `point` on `passage`
     at `station` (None: already there)."""
     pos = world.pos[i]
     if np.linalg.norm(pos - point) < ARRIVE_M:
         return None
     s, _, p = world.cave.locate(pos[None])
-    if int(p[0]) == passage and abs(float(s[0]) - station) <= cap and \
-            np.linalg.norm(pos[:2] - point[:2]) <= cap:
+    if (
+        int(p[0]) == passage
+        and abs(float(s[0]) - station) <= cap
+        and np.linalg.norm(pos[:2] - point[:2]) <= cap
+    ):
         return point
     wp, ws = next_waypoint(world.cave, int(p[0]), float(s[0]), passage, station, cap)
     return resting_point(world.cave, wp, ws, 0.0, world.robot.radius_m)

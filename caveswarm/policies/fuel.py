@@ -57,8 +57,9 @@ class FuelModel:
         same = np.hypot(sa - sb, oa - ob)
         out = np.where(pa == pb, same, np.linalg.norm(a - b, axis=1))
         for j in np.flatnonzero(pa != pb):
-            out[j] = self._via_junctions(int(pa[j]), float(sa[j]), int(pb[j]), float(sb[j]),
-                                         float(out[j]))
+            out[j] = self._via_junctions(
+                int(pa[j]), float(sa[j]), int(pb[j]), float(sb[j]), float(out[j])
+            )
         return out
 
     def _via_junctions(self, p: int, s: float, q: int, t: float, straight: float) -> float:
@@ -71,11 +72,13 @@ class FuelModel:
             return max(s, 0.0) + abs(t - passages[p].junction_station_m)
         pp, qp = passages[p].parent, passages[q].parent
         if pp is not None and pp == qp:
-            return max(s, 0.0) + abs(passages[p].junction_station_m
-                                     - passages[q].junction_station_m) + max(t, 0.0)
+            return (
+                max(s, 0.0)
+                + abs(passages[p].junction_station_m - passages[q].junction_station_m)
+                + max(t, 0.0)
+            )
         return 1.2 * straight
 
     def trip_kg(self, a: np.ndarray, b: np.ndarray, fuel_kg: float) -> float:
         """Propellant (kg) of one trip from point a to point b."""
         return float(self.route_kg(self.path_m(a[None], b[None])[0], fuel_kg))
-

@@ -55,16 +55,19 @@ STATE_NAMES = ("mapping", "returning", "holding", "stranded")
 class FuelAwareTeam:
     name = "fuel_aware"
 
-    def __init__(self, max_hop_m: float = MAX_HOP_M, safety: float = SAFETY,
-                 reserves: int | str = "auto"):
+    def __init__(
+        self, max_hop_m: float = MAX_HOP_M, safety: float = SAFETY, reserves: int | str = "auto"
+    ):
         if not 0.5 <= max_hop_m <= 200.0:
-            raise ConfigError("mission.policy_params.max_hop_m", max_hop_m,
-                              "must be in [0.5, 200] m")
+            raise ConfigError(
+                "mission.policy_params.max_hop_m", max_hop_m, "must be in [0.5, 200] m"
+            )
         if not 1.0 <= safety <= 5.0:
             raise ConfigError("mission.policy_params.safety", safety, "must be in [1, 5]")
         if reserves != "auto" and not (isinstance(reserves, int) and reserves >= 0):
-            raise ConfigError("mission.policy_params.reserves", reserves,
-                              'must be "auto" or a whole number >= 0')
+            raise ConfigError(
+                "mission.policy_params.reserves", reserves, 'must be "auto" or a whole number >= 0'
+            )
         self.reserves = reserves
         self.max_hop_m = float(max_hop_m)
         self.safety = float(safety)
@@ -89,7 +92,7 @@ class FuelAwareTeam:
         else:
             n_reserve = min(int(self.reserves), spare)
         self.reserve = np.zeros(n, bool)  # waiting stowed on the rim until a slot needs them
-        self.reserve[n - n_reserve:] = n_reserve > 0
+        self.reserve[n - n_reserve :] = n_reserve > 0
         self.state[self.reserve] = HOLDING
         self.plan: list[StopPlanner | None] = self._cells(world, held, n - n_reserve)
         self.pool: list[StopPlanner] = []
@@ -238,16 +241,23 @@ class FuelAwareTeam:
         """A robot to hold slot k: the spare with the most propellant that can get there, else
         the holder of the far end of k's passage (a slot no other slot hears through)."""
         point = self.chain.point[k]
-        ok = alive & (self.home < 0) & (self.state != STRANDED) & \
-            ((world.status == ACTIVE) | self.reserve)
+        ok = (
+            alive
+            & (self.home < 0)
+            & (self.state != STRANDED)
+            & ((world.status == ACTIVE) | self.reserve)
+        )
         order = np.lexsort((-world.fuel_kg[ok], ~self.reserve[ok]))  # reserves, then most fuel
         for r in np.flatnonzero(ok)[order]:
             start = world.cave.base1 if world.status[r] == STOWED else world.pos[r]
             if self._affords(world, int(r), (start, point)):
                 self.reserve[r] = False
                 return int(r)
-        same = (self.chain.passage == self.chain.passage[k]) & \
-            (self.chain.station_m > self.chain.station_m[k]) & (self.holder >= 0)
+        same = (
+            (self.chain.passage == self.chain.passage[k])
+            & (self.chain.station_m > self.chain.station_m[k])
+            & (self.holder >= 0)
+        )
         heard = set(self.chain.parent[self.holder >= 0].tolist())
         for j in np.flatnonzero(same)[::-1]:
             r = int(self.holder[j])
@@ -275,8 +285,7 @@ class FuelAwareTeam:
             if world.last_refusal[i] == "not_enough_propellant" and self.state[i] != HOLDING:
                 self._give_back(world, i)
                 self.state[i] = STRANDED if not self._near_home(world, i) else HOLDING
-            if self.state[i] == HOLDING and self.pool and \
-                    self.pool_seen[i] < self.pool_version:
+            if self.state[i] == HOLDING and self.pool and self.pool_seen[i] < self.pool_version:
                 self.pool_seen[i] = self.pool_version
                 self._resume(world, i)
             if self.state[i] == MAPPING:
@@ -287,8 +296,11 @@ class FuelAwareTeam:
                 actions.set(i, Act.IDLE)
         settled = (self.state == HOLDING) | (self.state == STRANDED) | (world.status == FAILED)
         waiting = self.reserve & (world.status == STOWED)
-        self.finished = bool(settled.all() and (free | (world.status == FAILED)).all()
-                             and ((world.status != STOWED) | waiting).all())
+        self.finished = bool(
+            settled.all()
+            and (free | (world.status == FAILED)).all()
+            and ((world.status != STOWED) | waiting).all()
+        )
         self.last_order = np.where(free, actions.kind, self.last_order)
         self.moves += free & kind_in(actions.kind, Act.HOP, Act.TRAVEL)
         self.last_pos = world.pos.copy()
@@ -354,8 +366,9 @@ class FuelAwareTeam:
             return
         self._move(world, actions, i, int(self.chain.passage[k]), point, refused)
 
-    def _move(self, world: World, actions: Actions, i: int, passage: int, point: np.ndarray,
-              refused: bool) -> None:
+    def _move(
+        self, world: World, actions: Actions, i: int, passage: int, point: np.ndarray, refused: bool
+    ) -> None:
         """One macro-action toward `point`: a travel when it is far, else a hop."""
         if np.linalg.norm(world.pos[i] - point) > self.hop_cap[i] and not refused:
             actions.set(i, Act.TRAVEL, point)
@@ -370,5 +383,8 @@ class FuelAwareTeam:
 
 def _faults_scheduled(faults) -> bool:
     """Does the scenario let robots fail (random failures, hard-landing damage, losses)?"""
-    return (np.isfinite(faults.robot_mtbf_s) or faults.hard_landing_failure_prob > 0.0
-            or bool(faults.losses))
+    return (
+        np.isfinite(faults.robot_mtbf_s)
+        or faults.hard_landing_failure_prob > 0.0
+        or bool(faults.losses)
+    )

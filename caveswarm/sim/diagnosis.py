@@ -43,30 +43,46 @@ def diagnose(world, scenario_ref: str | None = None) -> dict[str, Any]:
             if found is not None:
                 limits.append(found)
         if not limits:
-            limits.append({"kind": "plan", "text": "the team's plan ended with walls left "
-                           "that it found no way to image (no stop it could reach sees them)"})
+            limits.append(
+                {
+                    "kind": "plan",
+                    "text": "the team's plan ended with walls left "
+                    "that it found no way to image (no stop it could reach sees them)",
+                }
+            )
     ref = scenario_ref or sc.name
     suggest = None if reached else f"caveswarm plan {ref}"
     if reached:
         text = f"goal reached: {world.delivered_fraction:.1%} delivered (goal {goal:.0%})"
     else:
         why = "; ".join(lim["text"] for lim in limits)
-        text = (f"short of the goal ({world.delivered_fraction:.1%} delivered of {goal:.0%}): "
-                f"{why}. {reach['text']}. To find a team that reaches it: {suggest}")
-    return {"goal_reached": bool(reached), "limits": limits, "reach": reach, "text": text,
-            "suggest": suggest}
+        text = (
+            f"short of the goal ({world.delivered_fraction:.1%} delivered of {goal:.0%}): "
+            f"{why}. {reach['text']}. To find a team that reaches it: {suggest}"
+        )
+    return {
+        "goal_reached": bool(reached),
+        "limits": limits,
+        "reach": reach,
+        "text": text,
+        "suggest": suggest,
+    }
 
 
 def _where(world, robots: np.ndarray) -> list[dict[str, Any]]:
     station, _, passage = world.cave.locate(world.pos[robots])
-    return [{"robot": int(r), "passage": int(p), "station_m": round(float(s), 1)}
-            for r, p, s in zip(robots, passage, station, strict=True)]
+    return [
+        {"robot": int(r), "passage": int(p), "station_m": round(float(s), 1)}
+        for r, p, s in zip(robots, passage, station, strict=True)
+    ]
 
 
 def _listed(places: list[dict[str, Any]]) -> str:
-    shown = ", ".join(f"{d['robot']} at {d['station_m']:.0f} m"
-                      + (f" of passage {d['passage']}" if d["passage"] else "")
-                      for d in places[:_MAX_LISTED])
+    shown = ", ".join(
+        f"{d['robot']} at {d['station_m']:.0f} m"
+        + (f" of passage {d['passage']}" if d["passage"] else "")
+        for d in places[:_MAX_LISTED]
+    )
     more = len(places) - _MAX_LISTED
     return shown + (f" and {more} more" if more > 0 else "")
 
@@ -74,17 +90,23 @@ def _listed(places: list[dict[str, Any]]) -> str:
 def _propellant(world) -> dict[str, Any] | None:
     if not world.fuel_limited:
         return None
-    refused = {e.robot for e in world.log.select(outcome="refused")
-               if e.detail.get("reason") in ("not_enough_propellant", "not enough propellant")}
+    refused = {
+        e.robot
+        for e in world.log.select(outcome="refused")
+        if e.detail.get("reason") in ("not_enough_propellant", "not enough propellant")
+    }
     low = world.fuel_kg < LOW_FUEL_FRACTION * world.robot.propellant_kg
     dry = np.flatnonzero(low | np.isin(np.arange(world.n), sorted(refused)))
     dry = dry[world.status[dry] != FAILED]  # failed robots are counted under failures
     if dry.size == 0:
         return None
     places = _where(world, dry)
-    return {"kind": "propellant", "robots": places,
-            "text": f"out of propellant: {dry.size} of {world.n} robots (robot "
-                    f"{_listed(places)}), {world.robot.propellant_kg:g} kg each"}
+    return {
+        "kind": "propellant",
+        "robots": places,
+        "text": f"out of propellant: {dry.size} of {world.n} robots (robot "
+        f"{_listed(places)}), {world.robot.propellant_kg:g} kg each",
+    }
 
 
 def _radio(world) -> dict[str, Any] | None:
@@ -94,19 +116,26 @@ def _radio(world) -> dict[str, Any] | None:
     base_cut = not bool(routes.reachable[1])
     if not base_cut and stranded_nodes.size == 0:
         return None
-    out: dict[str, Any] = {"kind": "radio", "base1_cut_off": base_cut,
-                           "stranded_bytes": int(buffered[stranded_nodes].sum())}
+    out: dict[str, Any] = {
+        "kind": "radio",
+        "base1_cut_off": base_cut,
+        "stranded_bytes": int(buffered[stranded_nodes].sum()),
+    }
     parts = []
     if base_cut:
         d = float(np.linalg.norm(world.cave.base0 - world.cave.base1))
-        parts.append(f"no radio route from Base 1 to Base 0 ({d:.0f} m apart, radio range "
-                     f"{world.scenario.radio.range_m:g} m)")
+        parts.append(
+            f"no radio route from Base 1 to Base 0 ({d:.0f} m apart, radio range "
+            f"{world.scenario.radio.range_m:g} m)"
+        )
     robots = stranded_nodes[stranded_nodes >= 2] - 2
     if robots.size:
         places = _where(world, robots)
         out["robots"] = places
-        parts.append(f"{out['stranded_bytes'] / 1e6:,.1f} MB of images held by robots with no "
-                     f"radio route to Base 0 (robot {_listed(places)})")
+        parts.append(
+            f"{out['stranded_bytes'] / 1e6:,.1f} MB of images held by robots with no "
+            f"radio route to Base 0 (robot {_listed(places)})"
+        )
     out["text"] = "; ".join(parts)
     return out
 
@@ -115,8 +144,11 @@ def _time(world) -> dict[str, Any] | None:
     if world.outcome != "time_limit":
         return None
     limit = world.scenario.mission.time_limit_s
-    return {"kind": "time_limit", "time_limit_s": limit,
-            "text": f"the time limit ({limit / 3600:g} h) ran out"}
+    return {
+        "kind": "time_limit",
+        "time_limit_s": limit,
+        "text": f"the time limit ({limit / 3600:g} h) ran out",
+    }
 
 
 def _failures(world) -> dict[str, Any] | None:
@@ -125,13 +157,18 @@ def _failures(world) -> dict[str, Any] | None:
         return None
     reasons: dict[str, int] = {}
     for e in failed:
-        reasons[e.detail.get("reason", "failure")] = reasons.get(e.detail.get("reason",
-                                                                                "failure"), 0) + 1
+        reasons[e.detail.get("reason", "failure")] = (
+            reasons.get(e.detail.get("reason", "failure"), 0) + 1
+        )
     robots = np.array(sorted({e.robot for e in failed}), np.int64)
     places = _where(world, robots)
     why = ", ".join(f"{k} {v}" for k, v in sorted(reasons.items()))
-    return {"kind": "failures", "robots": places, "reasons": reasons,
-            "text": f"{robots.size} robots failed ({why}; robot {_listed(places)})"}
+    return {
+        "kind": "failures",
+        "robots": places,
+        "reasons": reasons,
+        "text": f"{robots.size} robots failed ({why}; robot {_listed(places)})",
+    }
 
 
 def _reach(world) -> dict[str, Any]:
@@ -148,7 +185,10 @@ def _reach(world) -> dict[str, Any]:
     if below.any():
         s, _, p = cave.locate(world.pos[below])
         robot = float(s[p == 0].max()) if (p == 0).any() else 0.0
-    return {"main_length_m": round(length, 1), "delivered_wall_m": round(max(wall, 0.0), 1),
-            "farthest_robot_m": round(max(robot, 0.0), 1),
-            "text": f"walls delivered out to {max(wall, 0.0):.0f} m of the main passage's "
-                    f"{length:.0f} m; the farthest robot reached {max(robot, 0.0):.0f} m"}
+    return {
+        "main_length_m": round(length, 1),
+        "delivered_wall_m": round(max(wall, 0.0), 1),
+        "farthest_robot_m": round(max(robot, 0.0), 1),
+        "text": f"walls delivered out to {max(wall, 0.0):.0f} m of the main passage's "
+        f"{length:.0f} m; the farthest robot reached {max(robot, 0.0):.0f} m",
+    }

@@ -10,12 +10,20 @@ from caveswarm.policies.chain import chain_slots
 from caveswarm.sim.world import World
 
 
-@pytest.mark.parametrize("overrides", [
-    # Meanders, boulders and two side passages: links limited by sight, not range.
-    {"cave.preset": "earth_analogue", "cave.length_m": 300.0, "cave.n_branches": 2,
-     "cave.branch_length_m": 60.0, "seed": 5},
-    {"cave.length_m": 250.0},  # the paper's straight tube: links limited by range
-])
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        # Meanders, boulders and two side passages: links limited by sight, not range.
+        {
+            "cave.preset": "earth_analogue",
+            "cave.length_m": 300.0,
+            "cave.n_branches": 2,
+            "cave.branch_length_m": 60.0,
+            "seed": 5,
+        },
+        {"cave.length_m": 250.0},  # the paper's straight tube: links limited by range
+    ],
+)
 def test_every_slot_hears_its_parent(overrides):
     """Shifting every planned station back by 0.1 m per link kept the links in range on a
     straight tube, but at bends it lost the sight lines the plan had found, and branch slots
@@ -24,8 +32,9 @@ def test_every_slot_hears_its_parent(overrides):
     sc = Scenario.load("paper_250m").with_overrides({"team.n_robots": 5, **overrides})
     w = World(sc)
     ch = chain_slots(w)
-    hears = np.where(ch.parent[:, None] >= 0, ch.point[np.maximum(ch.parent, 0)],
-                     w.cave.base1[None])
+    hears = np.where(
+        ch.parent[:, None] >= 0, ch.point[np.maximum(ch.parent, 0)], w.cave.base1[None]
+    )
     dist = np.linalg.norm(ch.point - hears, axis=1)
     assert (dist <= sc.radio.range_m - 0.1 + 1e-9).all(), dist.max()
     assert not w.cave.occluded(ch.point, hears).any()

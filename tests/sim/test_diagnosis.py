@@ -57,10 +57,24 @@ def test_a_mission_that_reaches_its_goal_has_no_limits():
 
 
 def test_simulate_prints_and_saves_the_diagnosis(tmp_path):
-    args = ["simulate", "paper_250m", "--policy", "bucket_brigade", "--quiet", "--no-animation",
-            "--set", "cave.length_m=90", "--set", "team.n_robots=5",
-            "--set", "mission.resolution_mm2_per_px=30", "--set", "team.propellant_kg=0.03",
-            "--out", str(tmp_path / "run")]
+    args = [
+        "simulate",
+        "paper_250m",
+        "--policy",
+        "bucket_brigade",
+        "--quiet",
+        "--no-animation",
+        "--set",
+        "cave.length_m=90",
+        "--set",
+        "team.n_robots=5",
+        "--set",
+        "mission.resolution_mm2_per_px=30",
+        "--set",
+        "team.propellant_kg=0.03",
+        "--out",
+        str(tmp_path / "run"),
+    ]
     res = CliRunner().invoke(cli, args)
     assert res.exit_code == 0, res.output
     assert "out of propellant" in res.output

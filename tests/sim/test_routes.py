@@ -17,8 +17,13 @@ R = 0.15
 @pytest.fixture(scope="module")
 def rubble_cave():
     """A short terrestrial tube strewn with boulders, some of them on the centreline."""
-    spec = preset("earth_analogue", length_m=80.0, n_branches=0, boulders_per_100m=30.0,
-                  boulder_radius_max_m=0.8)
+    spec = preset(
+        "earth_analogue",
+        length_m=80.0,
+        n_branches=0,
+        boulders_per_100m=30.0,
+        boulder_radius_max_m=0.8,
+    )
     return generate(spec, 1)
 
 
@@ -43,8 +48,9 @@ def test_resting_points_beside_boulders_are_landings(rubble_cave):
     robot = SphereX()
     targets = np.array([resting_point(cave, 0, float(s), 0.0, R) for s in stations])
     starts = np.array([resting_point(cave, 0, float(s) - 4.0, 0.0, R) for s in stations])
-    plan = plan_hops(cave, starts, targets, fuel_kg=0.5, robot=robot,
-                     g=gravity_mps2(cave.spec.body))
+    plan = plan_hops(
+        cave, starts, targets, fuel_kg=0.5, robot=robot, g=gravity_mps2(cave.spec.body)
+    )
     names = plan.reason_names()
     assert "TARGET_NOT_ON_FLOOR" not in names, list(zip(stations, names, strict=True))
 
@@ -55,6 +61,7 @@ def test_routes_past_boulders_are_flyable(rubble_cave):
     goal = resting_point(cave, 0, 77.0, 0.0, R)
     legs = route(cave, start, goal, 10.0, R)
     starts = np.vstack([start, legs[:-1]])
-    plan = plan_hops(cave, starts, legs, fuel_kg=0.5, robot=SphereX(),
-                     g=gravity_mps2(cave.spec.body))
+    plan = plan_hops(
+        cave, starts, legs, fuel_kg=0.5, robot=SphereX(), g=gravity_mps2(cave.spec.body)
+    )
     assert "TARGET_NOT_ON_FLOOR" not in plan.reason_names()
