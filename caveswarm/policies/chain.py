@@ -70,7 +70,8 @@ def _place(
 ) -> tuple[float, np.ndarray]:
     """(station, resting point) of a slot: the first, from `station` back toward the start
     of its passage in SHRINK_PER_LINK_M steps, where a robot rests clear of rock (not against
-    the end wall), within `reach` of `hears` and in its sight."""
+    the end wall), within `reach` of `hears` and in its sight, even when either robot lands
+    `_JITTER_M` off its place (a grazing sight line broke earth_analogue's chain)."""
     start = float(cave.passages[passage].station_m[0])
     n = int(np.ceil(max(station - start, 0.0) / SHRINK_PER_LINK_M)) + 1
     for s in station - SHRINK_PER_LINK_M * np.arange(n):
@@ -79,10 +80,24 @@ def _place(
             np.isfinite(q).all()
             and np.linalg.norm(q - hears) <= reach + 1e-9
             and is_clear(cave, q[None], radius_m)[0]
-            and not cave.occluded(q[None], hears[None])[0]
+            and not cave.occluded(*_jittered(q, hears)).any()
         ):
             return float(s), q
     return station, resting_point(cave, passage, station, 0.0, radius_m)
+
+
+# Robots land within a few cm of a slot (they re-hop until within ARRIVE_M, or relay from
+# where they are when that fails): a sight line must survive such a miss at either end.
+_JITTER_M = 0.1
+_JITTER = _JITTER_M * np.array(
+    [[0, 0, 0], [1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1]], np.float64
+)
+
+
+def _jittered(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Segment ends (36, 3) from every jittered copy of a to every one of b."""
+    k = len(_JITTER)
+    return np.repeat(a + _JITTER, k, axis=0), np.tile(b + _JITTER, (k, 1))
 
 
 def toward(

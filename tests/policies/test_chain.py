@@ -38,4 +38,9 @@ def test_every_slot_hears_its_parent(overrides):
     dist = np.linalg.norm(ch.point - hears, axis=1)
     assert (dist <= sc.radio.range_m - 0.1 + 1e-9).all(), dist.max()
     assert not w.cave.occluded(ch.point, hears).any()
+    # ... and still does when either robot lands a few cm off (relays re-hop to within 5 cm).
+    rng = np.random.default_rng(0)
+    for _ in range(8):
+        da, db = (rng.uniform(-0.05, 0.05, ch.point.shape) for _ in range(2))
+        assert not w.cave.occluded(ch.point + da, hears + db).any()
     assert np.isfinite(ch.point).all()
