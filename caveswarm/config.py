@@ -61,6 +61,9 @@ class TeamSection(_Section):
     # False: propellant is still counted but never refuses a burn (a robot may go below empty);
     # the paper's Table 4 ignores propellant, and this shows how much it would have needed.
     propellant_limit: bool = True
+    # How hops land (`caveswarm.physics.mobility`, docs/model/physics.md "Mobility modes"):
+    # a braking burn to rest, a burn only down to the safe impact speed, or bounce and roll on.
+    mobility: Literal["propulsive", "passive", "bounce"] = "propulsive"
 
     @field_validator("n_robots", mode="before")
     @classmethod

@@ -994,6 +994,9 @@ class HopOutcome:
     dv_total_mps: np.ndarray
     propellant_kg: np.ndarray
     hard_landing: np.ndarray
+    # (K,3) m/s just before touchdown, before any braking burn (landing modes that roll on,
+    # `physics.mobility`, start from it).
+    landing_velocity: np.ndarray | None = None
 
 
 _DEFAULT_NOISE = HopNoise()  # frozen: one instance serves every call without noise given
@@ -1127,8 +1130,9 @@ def execute_hops(
         # NaN out the infeasible rows of every field in one call (one row per field).
         rows = np.where(ok, np.array(rows), np.nan)
         land = np.where(ok[:, None], land, np.nan)
+        v_end = np.where(ok[:, None], v_end, np.nan)
         hard &= ok
-    return HopOutcome(land, *rows, hard_landing=hard)
+    return HopOutcome(land, *rows, hard_landing=hard, landing_velocity=v_end)
 
 
 # ----------------------------------------------------------------------------- skylight

@@ -25,14 +25,8 @@ from caveswarm.errors import CaveswarmError, ConfigError
 from caveswarm.mapping.camera import SphereXRig
 from caveswarm.mapping.coverage import CoverageMap
 from caveswarm.physics.body import MassBudget, SphereX, gravity_mps2
-from caveswarm.physics.hop import (
-    HopConfig,
-    HopPlan,
-    execute_hops,
-    plan_hops,
-    skylight_ascent,
-    skylight_descent,
-)
+from caveswarm.physics.hop import HopPlan, skylight_ascent, skylight_descent
+from caveswarm.physics.mobility import get_mobility
 from caveswarm.radio.links import LosCache, make_link_model
 from caveswarm.radio.network import Transport, routes_to_base, same_graph
 from caveswarm.radio.relays import plan_relays
@@ -122,7 +116,8 @@ class World:
                                  propellant_kg=team.propellant_kg, **team.robot)
         except TypeError as exc:
             raise ConfigError("team.robot", sorted(team.robot), f"unknown field ({exc})") from None
-        self.hop_config = HopConfig()
+        self.mobility = get_mobility(team.mobility)  # how hops fly and land
+        self.hop_config = self.mobility.hop_config
         self.n_total = team_size(scenario, self.cave)
         n = self.n = self.n_total - 2
 
@@ -413,9 +408,10 @@ class World:
             return
         rows = np.array(rows, np.int64)
         flown_plan = plan if rows.size == len(ends) else _subset_plan(plan, rows)
-        out = execute_hops(flown_plan, self.rng["hops"], self.g,
-                           fuel_kg=fuel[owner[rows]], robot=self.robot,
-                           mid_course=self.options.mid_course, config=self.hop_config)
+        out = self.mobility.execute(flown_plan, self.rng["hops"], self.g,
+                                    fuel_kg=fuel[owner[rows]], robot=self.robot,
+                                    mid_course=self.options.mid_course, config=self.hop_config,
+                                    cave=self.cave)
         landing = out.landing[last]  # a copy (fancy index): adjusted below
         planned = ends[rows[last]]
         # A landing off the floor (or not resting on it) settles at the planned point: the
@@ -466,8 +462,8 @@ class World:
         same batch as the first ones the memo lacks."""
         fuel_kg = np.asarray(fuel_kg, np.float64)
         if len(starts) == 0 or len(starts) > _PLAN_MEMO_BATCH:
-            return plan_hops(self.cave, starts, ends, fuel_kg=fuel_kg, robot=self.robot,
-                             g=self.g, config=self.hop_config)
+            return self.mobility.plan(self.cave, starts, ends, fuel_kg=fuel_kg,
+                                      robot=self.robot, g=self.g, config=self.hop_config)
         # (K, 7): the memo's keys (concatenate: column_stack's own steps, without its overhead)
         asked = np.concatenate((starts, ends, fuel_kg.reshape(-1, 1)), axis=1)
         keys = [row.tobytes() for row in asked]
@@ -479,8 +475,8 @@ class World:
             self._ahead.clear()
             todo = np.stack(list(miss.values()))
             a, b, f = (np.ascontiguousarray(todo[:, c]) for c in (slice(0, 3), slice(3, 6), 6))
-            new = plan_hops(self.cave, a, b, fuel_kg=f, robot=self.robot, g=self.g,
-                            config=self.hop_config)
+            new = self.mobility.plan(self.cave, a, b, fuel_kg=f, robot=self.robot, g=self.g,
+                                     config=self.hop_config)
             if len(self.plan_memo) + len(miss) > _PLAN_MEMO:
                 self.plan_memo.clear()
             # Rows of one small array per batch (at most 2 _PLAN_MEMO_BATCH rows of 160 B).
