@@ -154,13 +154,14 @@ def _register() -> None:
     """Each layer's commands live beside it (cli_<layer>.py); the group collects them here."""
     from caveswarm.cli_mapping import table4_cmd
     from caveswarm.cli_physics import figures_cmd, propellants_cmd, register_figure
+    from caveswarm.cli_plan import plan_cmd
     from caveswarm.cli_radio import relays_cmd
     from caveswarm.cli_sim import simulate_cmd
     from caveswarm.cli_sweep import report_cmd, sweep_cmd
     from caveswarm.viz.mapping_figures import FIGURES
 
     for cmd in (table4_cmd, simulate_cmd, propellants_cmd, relays_cmd, figures_cmd, sweep_cmd,
-                report_cmd):
+                report_cmd, plan_cmd):
         cli.add_command(cmd)
     for name, fn in FIGURES.items():
         register_figure(_into_dir(name, fn))

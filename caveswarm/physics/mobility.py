@@ -252,7 +252,7 @@ class Mobility:
         )
         arc = plan_hops(cave, start[sel], aim[ok], fuel_kg=fuel, robot=robot, g=g, config=cfg)
         # The real roll-out from the planned arc's landing (braked to the safe speed).
-        v_land = _landing_velocity(arc, g)
+        v_land = np.nan_to_num(_landing_velocity(arc, g))  # refused arcs (NaN): not chosen
         vt, vn = _impact(v_land, cfg)
         roll = roll_on_floor(
             cave, aim[ok], u[ok], vt, vn, g, robot, self.restitution, self.rolling_resistance
