@@ -7,14 +7,14 @@ physical model with its assumptions in docs/model/physics.md ("Mobility modes"):
   landing speed (`physics.hop`, unchanged).
 - ``passive``: the same hop, but the braking burn only takes off what the landing speed has
   above the safe impact speed (A8: 2 m/s); a hop that lands slower needs no burn at all. The
-  robot stops where it lands (A20: the impact's energy is absorbed by the shell).
+  robot stops where it lands (A15: the impact's energy is absorbed by the shell).
 - ``bounce``: a passive landing on which the robot bounces and rolls on. It aims short of the
   target, at the point from which its bounces and roll-out end at the target. Impact: normal
-  restitution e_n (A21: 0.3), the ball leaves rolling without slip, so its horizontal speed
+  restitution e_n (A16: 0.3), the ball leaves rolling without slip, so its horizontal speed
   becomes v_t / (1 + k), k = I / (m r^2) (angular momentum about the contact point is
   conserved; sliding friction reaches the same rolling speed, whatever its coefficient). The
   bounces (normal speed e_n^j v_n, flight 2 e_n^j v_n / g each) carry it 2 e_n v_n v_roll /
-  (g (1 - e_n)); then it rolls against a rolling resistance c_rr (A22: 0.15) over the real floor
+  (g (1 - e_n)); then it rolls against a rolling resistance c_rr (A17: 0.15) over the real floor
   profile until its kinetic energy (1 + k) v^2 / 2 per unit mass is spent on c_rr g s + g dz.
   A rise steeper than a step of r / 2 between floor samples (a boulder face, a wall) stops it.
 
@@ -53,10 +53,10 @@ __all__ = [
 
 #: A8: the impact speed a SphereX shell survives (m/s); `HopConfig.max_safe_impact_mps`.
 SAFE_IMPACT_MPS = HopConfig().max_safe_impact_mps
-#: A21: normal coefficient of restitution of the shell on basalt (ASSUMPTION; the paper gives
+#: A16: normal coefficient of restitution of the shell on basalt (ASSUMPTION; the paper gives
 #: none; 0.3 is a damped shell, between a dropped rock's 0.1-0.2 and a rubber ball's 0.8).
 RESTITUTION = 0.3
-#: A22: rolling resistance coefficient of a 0.3 m sphere on a lava-tube floor (ASSUMPTION: the
+#: A17: rolling resistance coefficient of a 0.3 m sphere on a lava-tube floor (ASSUMPTION: the
 #: 0.1-0.3 range measured for rover wheels on regolith and gravel; 0.15).
 ROLLING_RESISTANCE = 0.15
 #: Floor samples along a roll-out (m), and the step between two of them that stops a roll.

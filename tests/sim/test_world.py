@@ -146,11 +146,11 @@ def test_hops_planned_ahead_join_the_next_batch_and_change_no_plan(monkeypatch):
     same batch (one planner call), and every plan equals the planner's own."""
     from dataclasses import fields
 
-    import caveswarm.sim.world as world_mod
+    import caveswarm.physics.mobility as mobility_mod  # the world plans through its mobility
     from caveswarm.physics.hop import plan_hops
 
     calls = []
-    monkeypatch.setattr(world_mod, "plan_hops", lambda *a, **k: calls.append(len(a[1])) or
+    monkeypatch.setattr(mobility_mod, "plan_hops", lambda *a, **k: calls.append(len(a[1])) or
                         plan_hops(*a, **k))  # fmt: skip
     w = World(scenario())
     rng = np.random.default_rng(5)
