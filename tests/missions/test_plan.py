@@ -132,3 +132,13 @@ def test_every_mobility_mode_can_be_planned():
     assert out.returncode == 0, out.stderr
     for name in MOBILITY:
         assert f"{name}, 0.5 kg" in out.stdout
+
+
+@pytest.mark.slow
+def test_when_the_largest_team_fails_the_reason_says_what_it_achieved():
+    s = _tube(60.0, **{**SMALL, "team.n_robots": 3, "mission.coverage_fraction": 1.0})
+    res = smallest_team(s, max_robots=3, workers=1)
+    assert res.best is None and len(res.trials) == 1
+    t = res.trials[0]
+    assert not t.met and t.n_robots == 3
+    assert f"even 3 robots fall short of the 100% goal ({t.outcome}" in res.reason
