@@ -65,15 +65,25 @@ def main() -> None:
     robot = SphereX()
     for label, name in (("Mars, paper tube", "paper"), ("Moon, moon_marius", "moon_marius")):
         spec = preset(name, n_branches=0, boulders_per_100m=0.0, sinuosity=1.0)
-        cave = generate(preset(name, length_m=spec.skylight_radius_m + 70.0, n_branches=0,
-                               boulders_per_100m=0.0, sinuosity=1.0), 0)
+        cave = generate(
+            preset(
+                name,
+                length_m=spec.skylight_radius_m + 70.0,
+                n_branches=0,
+                boulders_per_100m=0.0,
+                sinuosity=1.0,
+            ),
+            0,
+        )
         g = gravity_mps2(cave.spec.body)
         table = per_metre(cave, g, robot)
         print(f"\n{label}: propellant per metre (g/m) [ratio to propulsive]")
         print("| mode | " + " | ".join(f"{d:g} m" for d in LENGTHS_M) + " |")
         print("|---|" + "---|" * len(LENGTHS_M))
         for mode, row in table.items():
-            cells = [f"{v:.3f} [{v / a:.2f}]" for v, a in zip(row, table["propulsive"], strict=True)]
+            cells = [
+                f"{v:.3f} [{v / a:.2f}]" for v, a in zip(row, table["propulsive"], strict=True)
+            ]
             print(f"| {mode} | " + " | ".join(cells) + " |")
         if name == "paper":
             hz = speed(cave, g, robot)
