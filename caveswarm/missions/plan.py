@@ -285,6 +285,7 @@ def smallest_team(
     workers: int = 2,
     progress: bool | Callable[[Trial], None] = False,
     cave=None,
+    min_robots: int = 3,
 ) -> PlanResult:
     """The smallest team (robots, bases included) that meets the scenario's goal, by simulation.
 
@@ -293,6 +294,8 @@ def smallest_team(
     ``max_robots`` (default: twice the relay chain eq. 7 needs along the real centreline, at least
     the scenario's own team). Options that the closed-form bounds rule out are not simulated.
     ``progress``: True for a tqdm bar, or a function called with each finished trial.
+    ``min_robots``: teams below it are taken to fail without simulating them (a known lower
+    bound, e.g. from an earlier search, saves rounds).
     """
     cave = cave if cave is not None else build_cave(scenario)
     mobilities = list(mobilities or [scenario.team.mobility])
@@ -306,13 +309,16 @@ def smallest_team(
     if max_robots is None:
         max_robots = max(2 * chain, own, 3)
     if not 3 <= max_robots <= 10_000:
-        raise ConfigError("--max-robots", max_robots, "must be a whole number in [3, 10000]")
+        raise ConfigError("max_robots", max_robots, "must be a whole number in [3, 10000]")
+    if not 3 <= min_robots <= max_robots:
+        raise ConfigError("min_robots", min_robots, f"must be in [3, max_robots = {max_robots}]")
     result = PlanResult(scenario.name, scenario.mission.coverage_fraction, max_robots, checks)
     live = [(m, p, v, c) for (m, p, v), c in zip(variants, checks, strict=True)
             if c.within_reach]  # fmt: skip
     bar = _bar(progress, len(live), max_robots)
     try:
-        best_of = [_search(v, m, p, min(own, max_robots), max_robots, workers, result, bar)
+        own = min(max(own, min_robots), max_robots)
+        best_of = [_search(v, m, p, own, min_robots, max_robots, workers, result, bar)
                    for m, p, v, _ in live]  # fmt: skip
     finally:
         if hasattr(bar, "close"):
@@ -377,12 +383,13 @@ def _search(
     mobility: str,
     propellant_kg: float,
     own: int,
+    lo: int,
     hi: int,
     workers: int,
     result: PlanResult,
     bar,
 ) -> Trial | None:
-    """Bisect team sizes in [3, hi]: the bound and the scenario's own team first, then two
+    """Bisect team sizes in [lo, hi]: the bound and the scenario's own team first, then two
     probes a round splitting the interval between the largest failure and smallest success."""
 
     def sized(ns: Iterable[int]) -> list[tuple[int, Scenario]]:
@@ -392,7 +399,7 @@ def _search(
     ok = {n: t for n, t in first.items() if t.met}
     if hi not in ok:
         return None
-    lo_fail = max([n for n, t in first.items() if not t.met], default=2)
+    lo_fail = max([n for n, t in first.items() if not t.met], default=lo - 1)
     hi_ok = min(ok)
     while hi_ok - lo_fail > 1:
         gap = hi_ok - lo_fail

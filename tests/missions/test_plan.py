@@ -142,3 +142,13 @@ def test_when_the_largest_team_fails_the_reason_says_what_it_achieved():
     t = res.trials[0]
     assert not t.met and t.n_robots == 3
     assert f"even 3 robots fall short of the 100% goal ({t.outcome}" in res.reason
+
+
+def test_team_bounds_are_checked(tube_400):
+    s, cave = tube_400
+    from caveswarm.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="min_robots"):
+        smallest_team(s, cave=cave, max_robots=5, min_robots=6)
+    with pytest.raises(ConfigError, match="max_robots"):
+        smallest_team(s, cave=cave, max_robots=2)
