@@ -6,7 +6,10 @@ of the free robots start, the clock jumps to the next moment a robot is free aga
 `tick_s` with a fixed tick), and the team is observed. Busy robots may only `hold` (the World
 ignores orders to them). `infos[agent]` holds numbers only (TorchRL turns every info into a
 tensor): `t_s` (mission clock, s), `dt_s` (s this step took), `refused` (the action was
-infeasible and became a hold), `status` (0 stowed, 1 active, 2 failed), `mission_complete`,
+not carried out: infeasible for a free robot, which holds instead, or anything but hold for a
+busy one, which carries on), `needs_decision` (the agent's next action matters: it is free
+and has more than one feasible action; every other agent's action is a hold, whatever is
+sent), `status` (0 stowed, 1 active, 2 failed), `mission_complete`,
 `delivered_fraction`, `reward_<term>` (the weighted terms of the team reward) and, with
 discrete actions, `action_mask` (int8).
 
@@ -305,6 +308,7 @@ class CaveswarmParallelEnv(ParallelEnv):
         team = {
             "refused": False,
             "status": 0,
+            "needs_decision": False,
             "t_s": float(self.world.t),
             "dt_s": float(dt_s),
             "mission_complete": bool(self.world.outcome == "complete"),
@@ -318,14 +322,25 @@ class CaveswarmParallelEnv(ParallelEnv):
         # With discrete actions, the masks: rows of one fresh copy, each agent's its own
         # (callers may change theirs), at one copy instead of one per agent.
         masks = list(self._mask.copy()) if self.action_type == "discrete" else None
+        choice = self.needs_decision().tolist()
         out = {}
         for i in agents:
             info = out[names[i]] = team.copy()
             info["refused"] = bool(refused[i])
             info["status"] = status[i]
+            info["needs_decision"] = choice[i]
             if masks is not None:
                 info["action_mask"] = masks[i]
         return out
+
+    def needs_decision(self) -> np.ndarray:
+        """(N,) bool: robots whose next action matters (free, with a choice: more than one
+        feasible discrete action; with box actions, free). None after the episode's end."""
+        if self.world.done or self.cycles >= self.max_cycles:
+            return np.zeros(self.world.n, bool)
+        if self.action_type == "discrete":
+            return self._mask.sum(axis=1) > 1
+        return self.world.free & (self.world.status != FAILED)
 
     def state(self) -> np.ndarray:
         """All robots' observation vectors, concatenated in `possible_agents` order (float32)."""

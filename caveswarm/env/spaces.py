@@ -50,7 +50,8 @@ again when it is ordered. A busy robot may only `hold` (the World ignores orders
 robots). With `exact_masks=False` (one hop plan per chosen hop instead of seven per free robot)
 hops are masked only where they have no target; a chosen hop the World would refuse is caught
 before it is sent.
-An action outside the mask is not sent: the robot holds and `infos` says so.
+An action outside the mask is not sent and `infos[agent]["refused"]` says so: a free robot
+holds instead; a busy robot (whose mask is hold alone) goes on with its macro-action.
 
 Continuous actions (`action_type="box"`): Box([-1, -1, -1], [1, 1, 1]):
 `[along, lateral, scan]`: `along * max_hop_m` (25 m) along the passage and `lateral` times the
@@ -450,14 +451,18 @@ class Observer:
         self, world: World, choice: np.ndarray, mask: np.ndarray, targets: np.ndarray
     ) -> tuple[Actions, np.ndarray]:
         """World orders for discrete choices (N,) (-1: no action given). Returns the orders and
-        (N,) bool: the choice was infeasible and became a hold."""
+        (N,) bool: the choice was not carried out (infeasible for a free robot, which holds
+        instead; not hold for a busy one, which carries on)."""
         n = world.n
         actions = Actions.none(n)
         # Only the free robots given a choice get an order (usually one a step): work on them.
-        go = np.flatnonzero(world.free & (choice >= 0))
+        free = world.free
+        go = np.flatnonzero(free & (choice >= 0))
         c = choice[go]  # a copy: the caller's choices stay
         ok = mask[go, c] != 0
-        refused = np.zeros(n, bool)
+        # A busy robot's only action is hold: any other order to it is outside its mask, is
+        # not carried out (it goes on with its macro-action) and is reported like any other.
+        refused = ~free & (choice > HOLD)
         refused[go[~ok]] = True
         c[~ok] = HOLD
         is_hop = np.flatnonzero((c >= 1) & (c <= 7))  # rows of go
@@ -483,8 +488,11 @@ class Observer:
         actions = Actions.none(n)
         refused = np.zeros(n, bool)
         a = np.clip(np.nan_to_num(a, nan=0.0), -1.0, 1.0)
-        go = world.free & given
+        free = world.free
+        go = free & given
         scan = a[:, 2] > 0.0
+        # A scan or a hop of 0.5 m or more given to a busy robot is not carried out: reported.
+        refused |= given & ~free & (scan | (np.abs(a[:, 0] * self.max_hop_m) >= 0.5))
         stowed = go & (world.status == STOWED)
         active = go & (world.status == ACTIVE)
         st = np.flatnonzero(stowed & scan)
