@@ -18,7 +18,10 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from caveswarm.cave.spec import PRESETS, CaveSpec, preset
 from caveswarm.errors import ConfigError
 
-SCENARIO_DIR = Path(__file__).resolve().parent.parent / "scenarios"
+# The shipped scenarios are package data (caveswarm/scenarios, a link to the checkout's
+# scenarios/ folder, copied into wheels); a checkout whose link did not survive uses scenarios/.
+_PKG = Path(__file__).resolve().parent
+SCENARIO_DIR = _PKG / "scenarios" if (_PKG / "scenarios").is_dir() else _PKG.parent / "scenarios"
 
 PositiveFloat = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
 
