@@ -250,25 +250,34 @@ class CaveswarmParallelEnv(ParallelEnv):
         alive = [self.agent_index[a] for a in self.agents]
         return self._advance(orders, np.zeros(self.world.n, bool), alive)
 
-    def _advance(self, orders: Actions, refused: np.ndarray, alive: list[int]):
+    def _world_step(self, orders: Actions) -> tuple[float, dict, np.ndarray, bool, bool]:
+        """Step the World once and bring up to date what follows from it (observer, reward
+        tracker, the next masks; not the observations). Returns the team reward and its terms,
+        the robots that failed in the step, and whether the mission completed or ran out of
+        time (the time limit or `max_cycles`). The decision-level envs step through this too."""
         world = self.world
-        t0 = world.t
         failed_before = world.status == FAILED
         self.events = world.step(orders)
         self.cycles += 1
         self.observer.refresh(world)
         team, terms = self.rewards_tracker.step(world, self.observer.imaged_area_m2,
                                                 disconnected_count(world))  # fmt: skip
-        per_agent = self.rewards_tracker.shares(team, len(alive))
         newly_failed = (world.status == FAILED) & ~failed_before
         complete = bool(world.done and world.outcome == "complete")
         out_of_time = bool((world.done and not complete) or self.cycles >= self.max_cycles)
-        self._obs = self.observer.observe(world)
         if not (world.done or out_of_time):  # the next decision's mask (none after the end)
             self._mask, self._targets = self.observer.masks(world)
         else:
             self._mask = np.zeros_like(self._mask)
             self._mask[:, sp.HOLD] = 1
+        return team, terms, newly_failed, complete, out_of_time
+
+    def _advance(self, orders: Actions, refused: np.ndarray, alive: list[int]):
+        world = self.world
+        t0 = world.t
+        team, terms, newly_failed, complete, out_of_time = self._world_step(orders)
+        per_agent = self.rewards_tracker.shares(team, len(alive))
+        self._obs = self.observer.observe(world)
         dt = world.t - t0
         info = self._infos(alive, refused, dt, terms)
         obs = self._agents_obs(alive)
