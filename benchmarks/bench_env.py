@@ -1,12 +1,21 @@
-"""Env throughput: random masked macro-actions on the 1 km paper tube, in agent-steps per second,
-beside mpe2's simple_spread with 36 agents measured in the same run (the anchor).
+"""Env throughput on the 1 km paper tube, counted in decisions, beside mpe2 in the same run.
 
-Agents are mobile robots (`team.n_robots` = agents + 2 bases). Each measurement runs steps for
-about `--seconds` after a warm-up; the median of `--repeats` is printed. Modes: the default
-event clock with exact masks (every hop action planned), `exact_masks=False` (only the chosen
-hop planned), and a 30 s fixed tick. `--profile` prints where the time of a 36-agent run goes.
+A decision is the action of an agent that had a choice (free, with more than one feasible
+action: `needs_decision`); every other agent's action is a forced hold, whatever is sent. So
+for each env this prints decisions/s, env steps/s (calls to `step`), World steps/s and
+simulated mission seconds per wall second; for the Parallel env also agent-steps/s (agents in
+each step, the figure earlier versions of this script printed), which counts forced holds too.
+The anchor is mpe2's simple_spread with 36 agents, in agent-steps/s (there every agent decides
+every step, so its agent-steps are decisions).
 
-    python benchmarks/bench_env.py [--seconds 3] [--repeats 3] [--profile]
+Envs: the Parallel env (event clock, exact masks; then fast masks; then a 30 s tick), the
+single-world decision env (`DecisionEnv`, the AEC env's clock without PettingZoo's dicts) and
+the batched decision vector env (`DecisionVecEnv`, B worlds per call). Random masked actions;
+each figure is the median of `--repeats` runs of about `--seconds` after a warm-up.
+`--profile` prints where a single-world decision run spends its time.
+
+    python benchmarks/bench_env.py [--seconds 3] [--repeats 3] [--agents 36] [--batch 16]
+        [--profile]
 """
 
 from __future__ import annotations
@@ -22,87 +31,147 @@ import numpy as np
 from _util import report
 
 from caveswarm.env import parallel_env
+from caveswarm.env.vector import DecisionEnv, DecisionVecEnv
 
-TARGET = 20_000.0  # agent-steps/s at 36 robots (issue 7)
+ONE_WORLD_TARGET = 5_000.0  # decisions/s, one world, 36 robots (issue 19)
+BATCHED_TARGET = 20_000.0  # decisions/s, the batched vector env, 36 robots (issue 19)
 
 
-def _run(penv, seconds: float, rng) -> float:
-    """Agent-steps per second of random masked actions for about `seconds`. Actions are drawn
-    for all agents in one vectorised call (uniform over the mask, or over the action space),
-    the same way for both envs, so the sampler's cost is small and equal."""
+def _parallel_run(penv, seconds: float, rng) -> dict[str, float]:
+    """Random masked actions for every agent (one vectorised draw, the same for both envs)."""
     obs, infos = penv.reset(seed=int(rng.integers(1 << 30)))
     n_act = penv.action_space(penv.agents[0]).n
-    steps = 0
+    steps = agent_steps = decisions = 0
+    sim_s = 0.0
     t0 = time.perf_counter()
     while time.perf_counter() - t0 < seconds:
         if not penv.agents:
             obs, infos = penv.reset(seed=int(rng.integers(1 << 30)))
         agents = penv.agents
-        if "action_mask" in infos[agents[0]]:
+        info0 = infos[agents[0]]
+        if "action_mask" in info0:
             mask = np.stack([infos[a]["action_mask"] for a in agents])
             choice = np.argmax(rng.random(mask.shape) * mask, axis=1)
         else:
             choice = rng.integers(n_act, size=len(agents))
+        if "needs_decision" in info0:
+            decisions += sum(infos[a]["needs_decision"] for a in agents)
+        else:  # mpe2: every agent decides every step
+            decisions += len(agents)
         obs, rew, term, trunc, infos = penv.step(dict(zip(agents, choice.tolist(), strict=True)))
-        steps += len(agents)
-    return steps / (time.perf_counter() - t0)
+        steps += 1
+        agent_steps += len(agents)
+        if infos:
+            sim_s += next(iter(infos.values())).get("dt_s", 0.0)
+    wall = time.perf_counter() - t0
+    return {"decisions": decisions / wall, "env_steps": steps / wall,
+            "world_steps": steps / wall, "agent_steps": agent_steps / wall,
+            "sim_s": sim_s / wall}  # fmt: skip
 
 
-def caveswarm_rate(agents: int, seconds: float, repeats: int, **kw) -> float:
-    penv = parallel_env("paper_1km", team__n_robots=agents + 2, max_cycles=10**6, **kw)
+def _decision_run(env, seconds: float, rng) -> dict[str, float]:
+    """Random masked choices through a `DecisionEnv` (B=1) or a `DecisionVecEnv`."""
+    vec = isinstance(env, DecisionVecEnv)
+    worlds = env.envs if vec else [env]
+    if vec:
+        env.seed(int(rng.integers(1 << 30)))
+        env.reset()
+    else:
+        env.reset(seed=int(rng.integers(1 << 30)))
+    d0 = sum(w.core.decisions for w in worlds)
+    s0 = sum(w.core.world_steps for w in worlds)
+    calls = 0
+    sim_s = 0.0
+    t0 = time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        masks = env.action_masks().reshape(len(worlds), -1)
+        choice = np.argmax(rng.random(masks.shape) * masks, axis=1)
+        if vec:
+            _, _, _, infos = env.step(choice)
+        else:
+            _, _, term, trunc, info = env.step(int(choice[0]))
+            infos = [info]
+            if term or trunc:
+                env.reset()
+        sim_s += sum(i["tau_s"] for i in infos)
+        calls += 1
+    wall = time.perf_counter() - t0
+    decisions = sum(w.core.decisions for w in worlds) - d0
+    return {"decisions": decisions / wall, "env_steps": calls / wall,
+            "world_steps": (sum(w.core.world_steps for w in worlds) - s0) / wall,
+            "sim_s": sim_s / wall}  # fmt: skip
+
+
+def _median(run, env, seconds: float, repeats: int) -> dict[str, float]:
     rng = np.random.default_rng(0)
-    _run(penv, 0.5, rng)  # warm-up: caches, first hops
-    return statistics.median(_run(penv, seconds, rng) for _ in range(repeats))
+    run(env, min(seconds, 1.0), rng)  # warm-up: compiled kernels, caches, first hops
+    runs = [run(env, seconds, rng) for _ in range(repeats)]
+    return {k: statistics.median(r[k] for r in runs) for k in runs[0]}
 
 
-def mpe_rate(agents: int, seconds: float, repeats: int) -> float:
-    from mpe2 import simple_spread_v3
+def mpe_env(agents: int):
+    try:
+        from mpe2 import simple_spread_v4 as simple_spread  # mpe2 >= 1.2
+    except ImportError:
+        from mpe2 import simple_spread_v3 as simple_spread  # mpe2 1.1
+    return simple_spread.parallel_env(N=agents, max_cycles=10**6)
 
-    penv = simple_spread_v3.parallel_env(N=agents, max_cycles=10**6)
-    rng = np.random.default_rng(0)
-    return statistics.median(_run(penv, seconds, rng) for _ in range(repeats))
+
+def _fmt(m: dict[str, float], mpe: float) -> str:
+    parts = [f"{m['decisions']:,.0f} decisions/s ({m['decisions'] / mpe:.2f}x mpe2)",
+             f"{m['env_steps']:,.0f} env steps/s", f"{m['world_steps']:,.0f} World steps/s",
+             f"{m['sim_s']:,.0f} sim s/s"]  # fmt: skip
+    if "agent_steps" in m:
+        parts.append(f"{m['agent_steps']:,.0f} agent-steps/s")
+    return ", ".join(parts)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=3.0)
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--agents", type=int, default=36)
+    ap.add_argument("--batch", type=int, default=16)
     ap.add_argument("--profile", action="store_true")
     args = ap.parse_args()
     warnings.simplefilter("ignore")
-    s, r = args.seconds, args.repeats
+    s, r, n = args.seconds, args.repeats, args.agents
+    scenario = dict(team__n_robots=n + 2)
 
-    mpe = mpe_rate(36, s, r)
-    print(f"mpe2 simple_spread, 36 agents: {mpe:,.0f} agent-steps/s (anchor)")
-    rows = []
-    for agents in (3, 11, 36, 100):
-        for label, kw in (
-            ("exact masks", {}),
-            ("fast masks", {"exact_masks": False}),
-            ("fast masks, 30 s tick", {"exact_masks": False, "tick_s": 30.0}),
-        ):
-            rate = caveswarm_rate(agents, s, r, **kw)
-            timed = agents == 36 and not kw  # the issue's target: the default env
-            target = f">= {TARGET:,.0f}" if timed else "-"
-            rows.append(
-                (
-                    f"paper_1km, {agents} agents, {label}",
-                    f"{rate:,.0f} /s ({rate / mpe:.2f}x mpe2)",
-                    target,
-                    not timed or rate >= TARGET,
-                )
-            )
-            print(f"{rows[-1][0]}: {rows[-1][1]}", flush=True)
+    mpe = _median(_parallel_run, mpe_env(36), s, r)["agent_steps"]
+    print(f"anchor: mpe2 simple_spread, 36 agents: {mpe:,.0f} agent-steps/s (= decisions/s)")
+    rows = [("anchor: mpe2 simple_spread, 36 agents", f"{mpe:,.0f} agent-steps/s", "-", True)]
+    cases = [
+        ("Parallel env, exact masks", _parallel_run, lambda: parallel_env(
+            "paper_1km", max_cycles=10**6, **scenario), None),
+        ("Parallel env, fast masks", _parallel_run, lambda: parallel_env(
+            "paper_1km", max_cycles=10**6, exact_masks=False, **scenario), None),
+        ("Parallel env, fast masks, 30 s tick", _parallel_run, lambda: parallel_env(
+            "paper_1km", max_cycles=10**6, exact_masks=False, tick_s=30.0, **scenario), None),
+        ("DecisionEnv (one world)", _decision_run, lambda: DecisionEnv(
+            "paper_1km", **scenario), ONE_WORLD_TARGET),
+        (f"DecisionVecEnv, B={args.batch}", _decision_run, lambda: DecisionVecEnv(
+            "paper_1km", num_envs=args.batch, **scenario), BATCHED_TARGET),
+    ]  # fmt: skip
+    for label, run, make, target in cases:
+        m = _median(run, make(), s, r)
+        what = f"paper_1km, {n} agents: {label}"
+        print(f"{what}: {_fmt(m, mpe)}", flush=True)
+        timed = target is not None and n == 36
+        rows.append((what, f"{m['decisions']:,.0f} decisions/s",
+                     f">= {target:,.0f}" if timed else "-",
+                     not timed or m["decisions"] >= target))  # fmt: skip
     report(rows)
 
     if args.profile:
-        penv = parallel_env("paper_1km", team__n_robots=38, max_cycles=10**6)
+        env = DecisionEnv("paper_1km", **scenario)
         rng = np.random.default_rng(1)
+        _decision_run(env, 1.0, rng)
         prof = cProfile.Profile()
         prof.enable()
-        _run(penv, s, rng)
+        _decision_run(env, s, rng)
         prof.disable()
-        pstats.Stats(prof).sort_stats("cumtime").print_stats(25)
+        pstats.Stats(prof).sort_stats("tottime").print_stats(30)
 
 
 if __name__ == "__main__":

@@ -56,9 +56,9 @@ def world_steps_per_s(seconds: float) -> tuple[float, int]:
 
 
 def mpe_agent_steps_per_s(seconds: float, n_agents: int) -> float:
-    from mpe2 import simple_spread_v3
+    from bench_env import mpe_env  # simple_spread_v4 (mpe2 1.2) or v3 (1.1)
 
-    env = simple_spread_v3.parallel_env(N=n_agents, max_cycles=10**9)
+    env = mpe_env(n_agents)
     env.reset(seed=0)
     rng = np.random.default_rng(0)
     spaces = {a: env.action_space(a) for a in env.agents}
