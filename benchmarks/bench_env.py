@@ -11,7 +11,9 @@ every step, so its agent-steps are decisions).
 Envs: the Parallel env (event clock, exact masks; then fast masks; then a 30 s tick), the
 single-world decision env (`DecisionEnv`, the AEC env's clock without PettingZoo's dicts) and
 the batched decision vector env (`DecisionVecEnv`, B worlds per call). Random masked actions;
-each figure is the median of `--repeats` runs of about `--seconds` after a warm-up.
+each figure is the median of `--repeats` runs of about `--seconds` that continue one episode
+after `--warmup` seconds into it (the mission's start, every robot free on the rim, is not what
+an episode is made of).
 `--profile` prints where a single-world decision run spends its time.
 
     python benchmarks/bench_env.py [--seconds 3] [--repeats 3] [--agents 36] [--batch 16]
@@ -37,9 +39,12 @@ ONE_WORLD_TARGET = 5_000.0  # decisions/s, one world, 36 robots (issue 19)
 BATCHED_TARGET = 20_000.0  # decisions/s, the batched vector env, 36 robots (issue 19)
 
 
-def _parallel_run(penv, seconds: float, rng) -> dict[str, float]:
-    """Random masked actions for every agent (one vectorised draw, the same for both envs)."""
-    obs, infos = penv.reset(seed=int(rng.integers(1 << 30)))
+def _parallel_run(penv, seconds: float, rng, fresh: bool) -> dict[str, float]:
+    """Random masked actions for every agent (one vectorised draw, the same for both envs),
+    from a new episode (`fresh`) or from where the last run stopped."""
+    if fresh:
+        penv._bench_last = penv.reset(seed=int(rng.integers(1 << 30)))
+    obs, infos = penv._bench_last
     n_act = penv.action_space(penv.agents[0]).n
     steps = agent_steps = decisions = 0
     sim_s = 0.0
@@ -64,19 +69,21 @@ def _parallel_run(penv, seconds: float, rng) -> dict[str, float]:
         if infos:
             sim_s += next(iter(infos.values())).get("dt_s", 0.0)
     wall = time.perf_counter() - t0
+    penv._bench_last = obs, infos
     return {"decisions": decisions / wall, "env_steps": steps / wall,
             "world_steps": steps / wall, "agent_steps": agent_steps / wall,
             "sim_s": sim_s / wall}  # fmt: skip
 
 
-def _decision_run(env, seconds: float, rng) -> dict[str, float]:
-    """Random masked choices through a `DecisionEnv` (B=1) or a `DecisionVecEnv`."""
+def _decision_run(env, seconds: float, rng, fresh: bool) -> dict[str, float]:
+    """Random masked choices through a `DecisionEnv` (B=1) or a `DecisionVecEnv`, from new
+    episodes (`fresh`) or from where the last run stopped."""
     vec = isinstance(env, DecisionVecEnv)
     worlds = env.envs if vec else [env]
-    if vec:
+    if fresh and vec:
         env.seed(int(rng.integers(1 << 30)))
         env.reset()
-    else:
+    elif fresh:
         env.reset(seed=int(rng.integers(1 << 30)))
     d0 = sum(w.core.decisions for w in worlds)
     s0 = sum(w.core.world_steps for w in worlds)
@@ -102,10 +109,13 @@ def _decision_run(env, seconds: float, rng) -> dict[str, float]:
             "sim_s": sim_s / wall}  # fmt: skip
 
 
-def _median(run, env, seconds: float, repeats: int) -> dict[str, float]:
+def _median(run, env, seconds: float, repeats: int, warmup_s: float) -> dict[str, float]:
+    """Medians of `repeats` runs that continue one episode after a warm-up of `warmup_s`:
+    compiled kernels, caches, and the start of a mission, where every robot is free on the
+    rim with a choice (descend or hold) and decisions come cheap, many to a World step."""
     rng = np.random.default_rng(0)
-    run(env, min(seconds, 1.0), rng)  # warm-up: compiled kernels, caches, first hops
-    runs = [run(env, seconds, rng) for _ in range(repeats)]
+    run(env, warmup_s, rng, True)
+    runs = [run(env, seconds, rng, False) for _ in range(repeats)]
     return {k: statistics.median(r[k] for r in runs) for k in runs[0]}
 
 
@@ -132,13 +142,14 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--agents", type=int, default=36)
     ap.add_argument("--batch", type=int, default=16)
+    ap.add_argument("--warmup", type=float, default=10.0, help="s into an episode before timing")
     ap.add_argument("--profile", action="store_true")
     args = ap.parse_args()
     warnings.simplefilter("ignore")
     s, r, n = args.seconds, args.repeats, args.agents
     scenario = dict(team__n_robots=n + 2)
 
-    mpe = _median(_parallel_run, mpe_env(36), s, r)["agent_steps"]
+    mpe = _median(_parallel_run, mpe_env(36), s, r, 1.0)["agent_steps"]
     print(f"anchor: mpe2 simple_spread, 36 agents: {mpe:,.0f} agent-steps/s (= decisions/s)")
     rows = [("anchor: mpe2 simple_spread, 36 agents", f"{mpe:,.0f} agent-steps/s", "-", True)]
     cases = [
@@ -154,7 +165,7 @@ def main() -> None:
             "paper_1km", num_envs=args.batch, **scenario), BATCHED_TARGET),
     ]  # fmt: skip
     for label, run, make, target in cases:
-        m = _median(run, make(), s, r)
+        m = _median(run, make(), s, r, args.warmup)
         what = f"paper_1km, {n} agents: {label}"
         print(f"{what}: {_fmt(m, mpe)}", flush=True)
         timed = target is not None and n == 36
@@ -166,10 +177,10 @@ def main() -> None:
     if args.profile:
         env = DecisionEnv("paper_1km", **scenario)
         rng = np.random.default_rng(1)
-        _decision_run(env, 1.0, rng)
+        _decision_run(env, args.warmup, rng, True)
         prof = cProfile.Profile()
         prof.enable()
-        _decision_run(env, s, rng)
+        _decision_run(env, s, rng, False)
         prof.disable()
         pstats.Stats(prof).sort_stats("tottime").print_stats(30)
 

@@ -1,0 +1,164 @@
+"""MAPPO with TorchRL on the caveswarm Parallel env (torchrl 0.15 names: `Collector`,
+`ClipPPOLoss(entropy_coeff=...)`), evaluated like experiments/train_ppo.py.
+
+    python experiments/train_mappo_torchrl.py --variant straight_60m_5 --frames 12000 --out docs/img
+
+A shared decentralised actor (`MultiAgentMLP`, centralized=False, share_params=True) with the
+action mask applied (`MaskedCategorical`), and a centralised critic over every robot's
+observation (MAPPO: Yu et al. 2022). TorchRL's PettingZoo wrapper steps the Parallel env, one
+frame per World step (forced holds included: that is the Parallel env's transition), to the
+mission's time limit. Writes `<out>/mappo_<variant>_curve.csv` (frames, episode team return)
+and `<out>/mappo_<variant>_eval.csv` (seed, team return on the same 20 held-out seeds).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+from pathlib import Path
+
+import numpy as np
+
+
+def make_env(variant: str, seed: int):
+    from torchrl.envs import RewardSum, TransformedEnv
+    from torchrl.envs.libs.pettingzoo import PettingZooWrapper
+
+    from caveswarm.env import parallel_env
+    from caveswarm.env.decisions import NO_CYCLE_LIMIT
+
+    penv = parallel_env(variant, max_cycles=NO_CYCLE_LIMIT)  # episodes end at the time limit
+    env = PettingZooWrapper(penv, use_mask=True, done_on_any=False, categorical_actions=True,
+                            seed=seed)  # fmt: skip
+    group = next(iter(env.group_map))
+    return TransformedEnv(env, RewardSum(in_keys=[env.reward_key],
+                                         out_keys=[(group, "episode_reward")])), group  # fmt: skip
+
+
+def train(variant: str, frames: int, seed: int, frames_per_batch: int = 600):
+    import torch
+    from tensordict.nn import TensorDictModule
+    from torch import nn
+    from torchrl.collectors import Collector
+    from torchrl.data import LazyTensorStorage, ReplayBuffer
+    from torchrl.data.replay_buffers.samplers import SamplerWithoutReplacement
+    from torchrl.modules import MaskedCategorical, MultiAgentMLP, ProbabilisticActor
+    from torchrl.objectives import ClipPPOLoss, ValueEstimators
+
+    torch.manual_seed(seed)
+    env, g = make_env(variant, seed)
+    n = len(env.group_map[g])
+    obs_dim = env.observation_spec[g, "observation"].shape[-1]
+    n_act = env.full_action_spec[g, "action"].space.n
+    actor_net = MultiAgentMLP(obs_dim, n_act, n, centralized=False, share_params=True,
+                              depth=2, num_cells=64, activation_class=nn.Tanh)  # fmt: skip
+    actor = ProbabilisticActor(
+        TensorDictModule(actor_net, in_keys=[(g, "observation")], out_keys=[(g, "logits")]),
+        in_keys={"logits": (g, "logits"), "mask": (g, "action_mask")},
+        out_keys=[(g, "action")],
+        distribution_class=MaskedCategorical,
+        return_log_prob=True,
+        log_prob_key=(g, "sample_log_prob"),
+    )
+    critic_net = MultiAgentMLP(obs_dim, 1, n, centralized=True, share_params=True, depth=2,
+                               num_cells=64, activation_class=nn.Tanh)  # fmt: skip
+    critic = TensorDictModule(critic_net, in_keys=[(g, "observation")],
+                              out_keys=[(g, "state_value")])  # fmt: skip
+    collector = Collector(env, actor, frames_per_batch=frames_per_batch, total_frames=frames,
+                          device="cpu")  # fmt: skip
+    buffer = ReplayBuffer(storage=LazyTensorStorage(frames_per_batch),
+                          sampler=SamplerWithoutReplacement(), batch_size=200)  # fmt: skip
+    loss = ClipPPOLoss(actor_network=actor, critic_network=critic, clip_epsilon=0.2,
+                       entropy_coeff=0.01, normalize_advantage=False)  # fmt: skip
+    loss.set_keys(reward=env.reward_key, action=(g, "action"),
+                  sample_log_prob=(g, "sample_log_prob"), value=(g, "state_value"),
+                  done=(g, "done"), terminated=(g, "terminated"))  # fmt: skip
+    loss.make_value_estimator(ValueEstimators.GAE, gamma=0.99, lmbda=0.95)
+    optim = torch.optim.Adam(loss.parameters(), 5e-4)
+    curve: list[tuple[int, float]] = []
+    seen = 0
+    for td in collector:
+        seen += td.numel()
+        with torch.no_grad():
+            loss.value_estimator(td, params=loss.critic_network_params,
+                                 target_params=loss.target_critic_network_params)  # fmt: skip
+        buffer.extend(td.reshape(-1))
+        for _ in range(6):
+            for _ in range(frames_per_batch // 200):
+                parts = loss(buffer.sample())
+                total = parts["loss_objective"] + parts["loss_critic"] + parts["loss_entropy"]
+                total.backward()
+                torch.nn.utils.clip_grad_norm_(loss.parameters(), 1.0)
+                optim.step()
+                optim.zero_grad()
+        collector.update_policy_weights_()
+        done = td.get(("next", g, "done"))[..., 0, 0]  # share="team": agent 0's is the team's
+        for r in td.get(("next", g, "episode_reward"))[..., 0, 0][done].tolist():
+            curve.append((seen, float(r)))
+    collector.shutdown()
+    return actor_net, curve
+
+
+def evaluate(variant: str, actor_net, seeds: list[int]) -> list[float]:
+    """Team return of whole episodes through the Parallel env, actions sampled from the masked
+    policy (what was trained)."""
+    import torch
+
+    from caveswarm.env import parallel_env
+    from caveswarm.env.decisions import NO_CYCLE_LIMIT
+
+    out = []
+    for s in seeds:
+        penv = parallel_env(variant, max_cycles=NO_CYCLE_LIMIT)
+        obs, infos = penv.reset(seed=s)
+        gen = torch.Generator().manual_seed(s)
+        total = 0.0
+        while penv.agents:
+            x = np.zeros((len(penv.possible_agents), obs[penv.agents[0]].shape[0]), np.float32)
+            m = np.zeros((len(penv.possible_agents), 10), bool)
+            for a in penv.agents:
+                x[penv.agent_index[a]] = obs[a]
+                m[penv.agent_index[a]] = infos[a]["action_mask"] != 0
+            with torch.no_grad():
+                logits = actor_net(torch.from_numpy(x)).masked_fill(~torch.from_numpy(m), -1e9)
+            act = torch.multinomial(torch.softmax(logits, -1), 1, generator=gen)[:, 0].tolist()
+            obs, rew, term, trunc, infos = penv.step(
+                {a: act[penv.agent_index[a]] for a in penv.agents})
+            total += max(rew.values(), default=0.0)
+        out.append(total)
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--variant", default="straight_60m_5")
+    ap.add_argument("--frames", type=int, default=12_000, help="env steps to train on")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--eval-seeds", type=int, default=20, help="held-out seeds 10000, ...")
+    ap.add_argument("--out", type=Path, default=Path("runs/mappo"))
+    args = ap.parse_args()
+    import torch
+
+    # One thread: torch's default pool makes these small networks several times slower here
+    # (tiny batches: the threads mostly synchronise, and they compete with the env for cores).
+    torch.set_num_threads(1)
+    args.out.mkdir(parents=True, exist_ok=True)
+    actor_net, curve = train(args.variant, args.frames, args.seed)
+    seeds = list(range(10_000, 10_000 + args.eval_seeds))
+    ret = evaluate(args.variant, actor_net, seeds)
+    stem = args.out / f"mappo_{args.variant}"
+    with open(f"{stem}_curve.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["frames", "episode_team_return"])
+        w.writerows(curve)
+    with open(f"{stem}_eval.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["policy", "seed", "team_return"])
+        w.writerows(("mappo", s, f"{v:.4f}") for s, v in zip(seeds, ret, strict=True))
+    v = np.array(ret)
+    print(f"{len(curve)} training episodes; last {[round(r, 1) for _, r in curve[-5:]]}")
+    print(f"| mappo (TorchRL) | {v.mean():.1f} | {v.std():.1f} | {v.min():.1f} | {v.max():.1f} |")
+
+
+if __name__ == "__main__":
+    main()
