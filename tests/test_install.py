@@ -6,16 +6,14 @@ numba and matplotlib into the new venv from the local index)."""
 
 from __future__ import annotations
 
-import os
-import shutil
-import subprocess
 import sys
 import zipfile
 from pathlib import Path
 
 import pytest
 
-REPO = Path(__file__).resolve().parent.parent
+from tests.wheel_util import REPO, build_wheel, clean_env
+from tests.wheel_util import run as _run
 
 # Runs inside the new venv, from a folder that is not the checkout.
 _CHECK = """
@@ -36,24 +34,10 @@ print("scenarios", " ".join(sorted(p.stem for p in SCENARIO_DIR.glob("*.toml")))
 """
 
 
-def _run(cmd: list[str], cwd: Path, env: dict[str, str]) -> str:
-    proc = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, timeout=1800)
-    assert proc.returncode == 0, f"{cmd}: exit {proc.returncode}\n{proc.stdout}\n{proc.stderr}"
-    return proc.stdout
-
-
 @pytest.mark.slow
 def test_wheel_in_fresh_venv_builds_every_variant_and_simulates_every_scenario(tmp_path):
-    # Build from a copy of the checkout, so no build/ or egg-info lands in it.
-    src = tmp_path / "src"
-    skip = (".git", "build", "dist", "*.egg-info", "__pycache__", ".*_cache", "out", "results")
-    shutil.copytree(REPO, src, symlinks=True, ignore=shutil.ignore_patterns(*skip))
-    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
-    env["MPLBACKEND"] = "Agg"
-    dist = tmp_path / "dist"
-    _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q",
-          "-w", str(dist), str(src)], tmp_path, env)  # fmt: skip
-    (wheel,) = dist.glob("caveswarm-*.whl")
+    wheel = build_wheel(tmp_path)
+    env = clean_env()
     shipped = sorted(p.name for p in (REPO / "scenarios").glob("*.toml"))
     with zipfile.ZipFile(wheel) as zf:
         in_wheel = sorted(
