@@ -3,7 +3,7 @@
 A decision is the action of an agent that had a choice (free, with more than one feasible
 action: `needs_decision`); every other agent's action is a forced hold, whatever is sent. So
 for each env this prints decisions/s, env steps/s (calls to `step`), World steps/s and
-simulated mission seconds per wall second; for the Parallel env also agent-steps/s (agents in
+simulated mission seconds per second; for the Parallel env also agent-steps/s (agents in
 each step, the figure earlier versions of this script printed), which counts forced holds too.
 The anchor is mpe2's simple_spread with 36 agents, in agent-steps/s (there every agent decides
 every step, so its agent-steps are decisions).
@@ -11,7 +11,8 @@ every step, so its agent-steps are decisions).
 Envs: the Parallel env (event clock, exact masks; then fast masks; then a 30 s tick), the
 single-world decision env (`DecisionEnv`, the AEC env's clock without PettingZoo's dicts) and
 the batched decision vector env (`DecisionVecEnv`, B worlds per call). Random masked actions;
-each figure is the median of `--repeats` runs of about `--seconds` that continue one episode
+each figure is the median of `--repeats` runs of about `--seconds` of CPU time (per CPU second:
+one core's rate, whatever else the machine runs) that continue one episode
 after `--warmup` seconds into it (the mission's start, every robot free on the rim, is not what
 an episode is made of).
 `--profile` prints where a single-world decision run spends its time.
@@ -33,10 +34,18 @@ import numpy as np
 from _util import report
 
 from caveswarm.env import parallel_env
+from caveswarm.env.aec import CaveswarmAECEnv
 from caveswarm.env.vector import DecisionEnv, DecisionVecEnv
 
 ONE_WORLD_TARGET = 5_000.0  # decisions/s, one world, 36 robots (issue 19)
 BATCHED_TARGET = 20_000.0  # decisions/s, the batched vector env, 36 robots (issue 19)
+
+
+def _clock() -> float:
+    """Seconds of this process's CPU time: on a shared machine wall-clock rates follow the
+    other jobs' load (mpe2 and caveswarm measured minutes apart would not compare), while the
+    process's own CPU time is what one core gives it. Everything here is single-threaded."""
+    return time.process_time()
 
 
 def _parallel_run(penv, seconds: float, rng, fresh: bool) -> dict[str, float]:
@@ -48,8 +57,8 @@ def _parallel_run(penv, seconds: float, rng, fresh: bool) -> dict[str, float]:
     n_act = penv.action_space(penv.agents[0]).n
     steps = agent_steps = decisions = 0
     sim_s = 0.0
-    t0 = time.perf_counter()
-    while time.perf_counter() - t0 < seconds:
+    t0 = _clock()
+    while _clock() - t0 < seconds:
         if not penv.agents:
             obs, infos = penv.reset(seed=int(rng.integers(1 << 30)))
         agents = penv.agents
@@ -68,7 +77,7 @@ def _parallel_run(penv, seconds: float, rng, fresh: bool) -> dict[str, float]:
         agent_steps += len(agents)
         if infos:
             sim_s += next(iter(infos.values())).get("dt_s", 0.0)
-    wall = time.perf_counter() - t0
+    wall = _clock() - t0
     penv._bench_last = obs, infos
     return {"decisions": decisions / wall, "env_steps": steps / wall,
             "world_steps": steps / wall, "agent_steps": agent_steps / wall,
@@ -89,8 +98,8 @@ def _decision_run(env, seconds: float, rng, fresh: bool) -> dict[str, float]:
     s0 = sum(w.core.world_steps for w in worlds)
     calls = 0
     sim_s = 0.0
-    t0 = time.perf_counter()
-    while time.perf_counter() - t0 < seconds:
+    t0 = _clock()
+    while _clock() - t0 < seconds:
         masks = env.action_masks().reshape(len(worlds), -1)
         choice = np.argmax(rng.random(masks.shape) * masks, axis=1)
         if vec:
@@ -102,11 +111,36 @@ def _decision_run(env, seconds: float, rng, fresh: bool) -> dict[str, float]:
                 env.reset()
         sim_s += sum(i["tau_s"] for i in infos)
         calls += 1
-    wall = time.perf_counter() - t0
+    wall = _clock() - t0
     decisions = sum(w.core.decisions for w in worlds) - d0
     return {"decisions": decisions / wall, "env_steps": calls / wall,
             "world_steps": (sum(w.core.world_steps for w in worlds) - s0) / wall,
             "sim_s": sim_s / wall}  # fmt: skip
+
+
+def _aec_run(env, seconds: float, rng, fresh: bool) -> dict[str, float]:
+    """Random masked choices through `CaveswarmAECEnv`'s agent_iter protocol."""
+    if fresh:
+        env.reset(seed=int(rng.integers(1 << 30)))
+    core = env.core
+    d0, s0 = core.decisions, core.world_steps
+    calls = 0
+    sim_s = 0.0
+    t0 = _clock()
+    while _clock() - t0 < seconds:
+        obs, rew, term, trunc, info = env.last()
+        if term or trunc:
+            env.step(None)
+            if not env.agents:
+                env.reset()
+            continue
+        t = core.t
+        env.step(int(np.argmax(rng.random(info["action_mask"].shape) * info["action_mask"])))
+        sim_s += core.t - t
+        calls += 1
+    wall = _clock() - t0
+    return {"decisions": (core.decisions - d0) / wall, "env_steps": calls / wall,
+            "world_steps": (core.world_steps - s0) / wall, "sim_s": sim_s / wall}  # fmt: skip
 
 
 def _median(run, env, seconds: float, repeats: int, warmup_s: float) -> dict[str, float]:
@@ -159,6 +193,8 @@ def main() -> None:
             "paper_1km", max_cycles=10**6, exact_masks=False, **scenario), None),
         ("Parallel env, fast masks, 30 s tick", _parallel_run, lambda: parallel_env(
             "paper_1km", max_cycles=10**6, exact_masks=False, tick_s=30.0, **scenario), None),
+        ("AEC env (one world)", _aec_run, lambda: CaveswarmAECEnv(
+            "paper_1km", **scenario), ONE_WORLD_TARGET),
         ("DecisionEnv (one world)", _decision_run, lambda: DecisionEnv(
             "paper_1km", **scenario), ONE_WORLD_TARGET),
         (f"DecisionVecEnv, B={args.batch}", _decision_run, lambda: DecisionVecEnv(
