@@ -6,7 +6,10 @@ of the free robots start, the clock jumps to the next moment a robot is free aga
 `tick_s` with a fixed tick), and the team is observed. Busy robots may only `hold` (the World
 ignores orders to them). `infos[agent]` holds numbers only (TorchRL turns every info into a
 tensor): `t_s` (mission clock, s), `dt_s` (s this step took), `refused` (the action was
-infeasible and became a hold), `status` (0 stowed, 1 active, 2 failed), `mission_complete`,
+not carried out: infeasible for a free robot, which holds instead, or anything but hold for a
+busy one, which carries on), `needs_decision` (the agent's next action matters: it is free
+and has more than one feasible action; every other agent's action is a hold, whatever is
+sent), `status` (0 stowed, 1 active, 2 failed), `mission_complete`,
 `delivered_fraction`, `reward_<term>` (the weighted terms of the team reward) and, with
 discrete actions, `action_mask` (int8).
 
@@ -250,25 +253,34 @@ class CaveswarmParallelEnv(ParallelEnv):
         alive = [self.agent_index[a] for a in self.agents]
         return self._advance(orders, np.zeros(self.world.n, bool), alive)
 
-    def _advance(self, orders: Actions, refused: np.ndarray, alive: list[int]):
+    def _world_step(self, orders: Actions) -> tuple[float, dict, np.ndarray, bool, bool]:
+        """Step the World once and bring up to date what follows from it (observer, reward
+        tracker, the next masks; not the observations). Returns the team reward and its terms,
+        the robots that failed in the step, and whether the mission completed or ran out of
+        time (the time limit or `max_cycles`). The decision-level envs step through this too."""
         world = self.world
-        t0 = world.t
         failed_before = world.status == FAILED
         self.events = world.step(orders)
         self.cycles += 1
         self.observer.refresh(world)
         team, terms = self.rewards_tracker.step(world, self.observer.imaged_area_m2,
                                                 disconnected_count(world))  # fmt: skip
-        per_agent = self.rewards_tracker.shares(team, len(alive))
         newly_failed = (world.status == FAILED) & ~failed_before
         complete = bool(world.done and world.outcome == "complete")
         out_of_time = bool((world.done and not complete) or self.cycles >= self.max_cycles)
-        self._obs = self.observer.observe(world)
         if not (world.done or out_of_time):  # the next decision's mask (none after the end)
             self._mask, self._targets = self.observer.masks(world)
         else:
             self._mask = np.zeros_like(self._mask)
             self._mask[:, sp.HOLD] = 1
+        return team, terms, newly_failed, complete, out_of_time
+
+    def _advance(self, orders: Actions, refused: np.ndarray, alive: list[int]):
+        world = self.world
+        t0 = world.t
+        team, terms, newly_failed, complete, out_of_time = self._world_step(orders)
+        per_agent = self.rewards_tracker.shares(team, len(alive))
+        self._obs = self.observer.observe(world)
         dt = world.t - t0
         info = self._infos(alive, refused, dt, terms)
         obs = self._agents_obs(alive)
@@ -308,6 +320,7 @@ class CaveswarmParallelEnv(ParallelEnv):
         team = {
             "refused": False,
             "status": 0,
+            "needs_decision": False,
             "t_s": float(self.world.t),
             "dt_s": float(dt_s),
             "mission_complete": bool(self.world.outcome == "complete"),
@@ -321,14 +334,25 @@ class CaveswarmParallelEnv(ParallelEnv):
         # With discrete actions, the masks: rows of one fresh copy, each agent's its own
         # (callers may change theirs), at one copy instead of one per agent.
         masks = list(self._mask.copy()) if self.action_type == "discrete" else None
+        choice = self.needs_decision().tolist()
         out = {}
         for i in agents:
             info = out[names[i]] = team.copy()
             info["refused"] = bool(refused[i])
             info["status"] = status[i]
+            info["needs_decision"] = choice[i]
             if masks is not None:
                 info["action_mask"] = masks[i]
         return out
+
+    def needs_decision(self) -> np.ndarray:
+        """(N,) bool: robots whose next action matters (free, with a choice: more than one
+        feasible discrete action; with box actions, free). None after the episode's end."""
+        if self.world.done or self.cycles >= self.max_cycles:
+            return np.zeros(self.world.n, bool)
+        if self.action_type == "discrete":
+            return self._mask.sum(axis=1) > 1
+        return self.world.free & (self.world.status != FAILED)
 
     def state(self) -> np.ndarray:
         """All robots' observation vectors, concatenated in `possible_agents` order (float32)."""
