@@ -15,6 +15,7 @@ from caveswarm.mapping.feasibility import (
     MODELS,
     PAPER_LENGTHS_M,
     PAPER_RES_MM2_PER_PX,
+    SIMULATED_MODELS,
     table4,
 )
 from caveswarm.mapping.table import FORMATS, render
@@ -119,8 +120,9 @@ def _default(values: object) -> str:
     help="also draw map time against resolution per length with the paper's points (png, pdf, svg)",
 )
 @click.option("--simulate", is_flag=True,
-              help="also run every cell as a world simulation (the 'simulated' model) and print "
-              "where its time goes")
+              help="also run every cell as a world simulation and print where its time goes: "
+              "the simulated models named by --model (simulated_paper_ops, simulated, "
+              "full_map), or 'simulated' if none is named")
 @click.option("--workers", type=int, default=None,
               help="processes for --simulate [default: all cores]")
 @click.option("--seed", type=int, default=0, show_default=True, help="seed of the simulated cells")
@@ -148,12 +150,16 @@ def table4_cmd(
     if workers is not None and workers < 1:
         raise ConfigError("--workers", workers, "must be >= 1")
     chosen: list = list(names)
-    if simulate or "simulated" in names:
-        from caveswarm.missions.table4 import simulate_cells, simulated_model
+    sim_names = [n for n in names if n in SIMULATED_MODELS]
+    if simulate and not sim_names:
+        sim_names = ["simulated"]  # --simulate alone: today's parallel operations
+    if sim_names:
+        from caveswarm.missions.table4 import simulate_models, simulated_model
 
-        runs = simulate_cells(d_list, r_list, seed=seed, workers=workers, stops=stops,
-                              overrides=parse_sets(sets))
-        chosen = [n for n in chosen if n != "simulated"] + [simulated_model(runs)]
+        runs = simulate_models(sim_names, d_list, r_list, seed=seed, workers=workers,
+                               stops=stops, overrides=parse_sets(sets))
+        chosen = [n for n in chosen if n not in SIMULATED_MODELS] + [
+            simulated_model(runs[n], n) for n in sim_names]
     tab = table4(d_list, r_list, models=chosen)
     if plot_path is not None:
         # Imported here: matplotlib costs a second to import and most runs draw nothing.
@@ -162,8 +168,8 @@ def table4_cmd(
         plot_table4(tab, plot_path)
     click.echo(render(tab, fmt), nl=False)
     if runs is not None and fmt == "markdown":
-        from caveswarm.missions.table4 import render_breakdown
+        from caveswarm.missions.table4 import render_breakdowns
 
-        click.echo(render_breakdown(runs))
+        click.echo(render_breakdowns(runs))
     if plot_path is not None:
         click.echo(f"plot written to {plot_path}", err=True)

@@ -122,7 +122,8 @@ def simulate_cmd(
     from caveswarm.sim.run import run_world
     from caveswarm.sim.world import World
 
-    team_policy = make_policy(sc.mission.policy, sc.mission.policy_params)
+    team_policy = make_policy(sc.mission.policy, sc.mission.policy_params,
+                              sc.mission.operations)
     world = World(sc)
     recorder = None
     if out_dir is not None:

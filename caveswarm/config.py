@@ -97,6 +97,10 @@ class MissionSection(_Section):
     time_limit_s: PositiveFloat = 7 * 24 * 3600.0
     policy: str = "bucket_brigade"
     policy_params: dict[str, Any] = Field(default_factory=dict)
+    # How the team's operation is sequenced: "parallel" (relays fly to their slots while the
+    # explorer maps) or "paper" (the chain laid one relay at a time first, then the explorer
+    # maps: the reading of the paper's eq. 8-9 that its Table 4 implies; policies/paper_ops.py).
+    operations: Literal["parallel", "paper"] = "parallel"
 
 
 class RockFall(_Section):

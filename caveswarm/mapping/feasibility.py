@@ -237,15 +237,18 @@ register_model(
         fn=eq9_literal_min,
     )
 )
-register_model(
-    MapTimeModel(
-        name="simulated",
-        label="sim",
-        description="the world simulation runs the mission (filled by the simulation issue)",
-        assumptions=("the world simulation registers it with register_model",),
-        fn=None,
+SIMULATED_MODELS = ("simulated_paper_ops", "simulated", "full_map")
+"""Slots filled by running missions (`caveswarm.missions.table4`, `table4 --simulate`)."""
+for _name in SIMULATED_MODELS:
+    register_model(
+        MapTimeModel(
+            name=_name,
+            label="sim",
+            description="the world simulation runs the mission (table4 --simulate)",
+            assumptions=("filled by the world simulation (caveswarm.missions.table4)",),
+            fn=None,
+        )
     )
-)
 
 DEFAULT_MODELS = ("paper_fit", "eq9_literal")
 

@@ -15,6 +15,8 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 from caveswarm.config import Scenario
+from caveswarm.errors import ConfigError
+from caveswarm.mapping.feasibility import SIMULATED_MODELS
 
 # The cell scenario: everything but the length and the resolution.
 CELL_BASE = {
@@ -23,48 +25,120 @@ CELL_BASE = {
     "team": {"n_robots": "auto", "propellant_limit": False},
     "radio": {"model": "disk_los", "range_m": 30.0},
     "camera": {"criterion": "range"},
-    "mission": {"policy": "bucket_brigade", "policy_params": {"stops": "paper"},
-                "coverage_fraction": 1.0},
+    "mission": {
+        "policy": "bucket_brigade",
+        "policy_params": {"stops": "paper"},
+        "coverage_fraction": 1.0,
+    },
 }
 
 
-def cell_scenario(length_m: float, res_mm2_per_px: float, seed: int = 0,
-                  stops: str = "paper", overrides: dict | None = None) -> Scenario:
+def cell_scenario(
+    length_m: float,
+    res_mm2_per_px: float,
+    seed: int = 0,
+    stops: str = "paper",
+    overrides: dict | None = None,
+) -> Scenario:
     """The scenario of one cell; `overrides` (dotted scenario fields) change the cave, the
     team or the faults for the same table beyond the paper (another preset, losses, ...)."""
-    return Scenario.from_dict(CELL_BASE).with_overrides({
-        **(overrides or {}), "cave.length_m": float(length_m),
-        "mission.resolution_mm2_per_px": float(res_mm2_per_px), "seed": int(seed),
-        "mission.policy_params": {"stops": stops}})
+    return Scenario.from_dict(CELL_BASE).with_overrides(
+        {
+            **(overrides or {}),
+            "cave.length_m": float(length_m),
+            "mission.resolution_mm2_per_px": float(res_mm2_per_px),
+            "seed": int(seed),
+            "mission.policy_params": {"stops": stops},
+        }
+    )
 
 
 def run_cell(args: tuple) -> dict[str, object]:
-    """One cell's mission (a top-level function, so worker processes can run it)."""
+    """One cell's mission (a top-level function, so worker processes can run it).
+
+    args: (length_m, res, seed, stops[, overrides[, model]]), model one of SIMULATED_MODELS
+    ("simulated" when left out)."""
     from caveswarm.missions import run_mission
 
     length_m, res, seed, stops, *rest = args
     overrides = rest[0] if rest else None
-    m = run_mission(cell_scenario(length_m, res, seed, stops, overrides), explorer_metrics=True)
+    model = rest[1] if len(rest) > 1 else "simulated"
+    sc = cell_scenario(length_m, res, seed, stops, overrides)
+    if model == "full_map":
+        m = _full_map_cell(sc)
+    else:
+        if model == "simulated_paper_ops":
+            sc = sc.with_overrides({"mission.operations": "paper"})
+        m = run_mission(sc, explorer_metrics=True)
+    m["model"] = model
     m["length_m"], m["res_mm2_per_px"] = float(length_m), float(res)
     m["map_time_min"] = m["map_time_s"] / 60.0
     return m
 
 
-def simulate_cells(lengths_m, resolutions, seed: int = 0, stops: str = "paper",
-                   workers: int | None = None, progress: bool = True,
-                   overrides: dict | None = None
-                   ) -> dict[tuple[float, float], dict[str, object]]:
-    """Run every (length, resolution) cell in worker processes, with a progress bar.
+def _full_map_cell(sc: Scenario) -> dict[str, object]:
+    """The full-map cell: the smallest team that maps the mission's default coverage goal
+    within Table 1's propellant (`missions.full_map`); NaN map time if no team does."""
+    from caveswarm.config import MissionSection
+    from caveswarm.missions.full_map import full_map_scenario, team_search
+
+    goal = MissionSection().coverage_fraction
+    sc = full_map_scenario(sc.with_overrides({"mission.coverage_fraction": goal}))
+    res = team_search(sc)
+    best = res.best or {}
+    last = res.trials[-1][1] if res.trials else {}
+    return {
+        "robots": res.robots,
+        "chain_robots": res.chain_robots,
+        "goal_fraction": goal,
+        "map_time_s": float(best.get("map_time_s", np.nan)),
+        "delivered_fraction": float(
+            best.get("delivered_fraction", last.get("delivered_fraction", np.nan))
+        ),
+        "max_fuel_used_kg": float(best.get("max_fuel_used_kg", np.nan)),
+        "propellant_kg": sc.team.propellant_kg,
+        "reach_m": res.reach_m,
+        "need_m": res.need_m,
+        "reason": res.reason,
+        "trials": [
+            (n, m["outcome"], float(m["delivered_fraction"]), float(m["map_time_s"]))
+            for n, m in res.trials
+        ],
+    }
+
+
+def simulate_models(
+    models,
+    lengths_m,
+    resolutions,
+    seed: int = 0,
+    stops: str = "paper",
+    workers: int | None = None,
+    progress: bool = True,
+    overrides: dict | None = None,
+) -> dict[str, dict[tuple[float, float], dict[str, object]]]:
+    """Run every (length, resolution) cell of each simulated model (SIMULATED_MODELS) in one
+    pool of worker processes, with a progress bar: {model: {(length_m, res): metrics}}.
 
     The results do not depend on the number of workers: each cell is its own seeded mission.
     """
+    for name in models:
+        if name not in SIMULATED_MODELS:
+            raise ConfigError(
+                "--model", name, f"simulated models are {', '.join(SIMULATED_MODELS)}"
+            )
     cell_scenario(lengths_m[0], resolutions[0], seed, stops, overrides)  # bad input fails here
-    cells = [(float(d), float(r), seed, stops, overrides) for d in lengths_m
-             for r in resolutions]
-    # Longest first: the pool's tail is then short cells, not one long one.
-    cells.sort(key=lambda c: -c[0] / np.sqrt(c[1]))
+    cells = [
+        (float(d), float(r), seed, stops, overrides, name)
+        for name in models
+        for d in lengths_m
+        for r in resolutions
+    ]
+    # Longest first: the pool's tail is then short cells, not one long one (a full map's
+    # search runs several missions).
+    cells.sort(key=lambda c: -c[0] / np.sqrt(c[1]) * (4.0 if c[5] == "full_map" else 1.0))
     workers = workers or os.cpu_count() or 1
-    out: dict[tuple[float, float], dict[str, object]] = {}
+    out: dict[str, dict[tuple[float, float], dict[str, object]]] = {n: {} for n in models}
     bar = None
     if progress:
         from tqdm import tqdm
@@ -77,7 +151,7 @@ def simulate_cells(lengths_m, resolutions, seed: int = 0, stops: str = "paper",
         results = pool.map(run_cell, cells)
     try:
         for m in results:
-            out[(m["length_m"], m["res_mm2_per_px"])] = m
+            out[m["model"]][(m["length_m"], m["res_mm2_per_px"])] = m
             if bar is not None:
                 bar.update()
     finally:
@@ -88,30 +162,156 @@ def simulate_cells(lengths_m, resolutions, seed: int = 0, stops: str = "paper",
     return out
 
 
-def simulated_model(results: dict[tuple[float, float], dict[str, object]]):
-    """A Table 4 map-time model (`mapping.feasibility.MapTimeModel`) backed by finished runs."""
+def simulate_cells(
+    lengths_m,
+    resolutions,
+    seed: int = 0,
+    stops: str = "paper",
+    workers: int | None = None,
+    progress: bool = True,
+    overrides: dict | None = None,
+    model: str = "simulated",
+) -> dict[tuple[float, float], dict[str, object]]:
+    """`simulate_models` for one model."""
+    return simulate_models(
+        [model], lengths_m, resolutions, seed, stops, workers, progress, overrides
+    )[model]
+
+
+_SIM_DESCRIPTIONS = {
+    "simulated": (
+        "sim",
+        "world simulation: bucket-brigade team, relays deployed in parallel while the "
+        "explorer images every 2R, map time when the last image reaches Base 0",
+        (
+            "robots: eq. 7 (relay chain plan); relays deploy in parallel",
+            "one explorer images on the centreline every 2R (eq. 8's stops)",
+            "propellant counted but not limiting (Table 4 ignores it)",
+        ),
+    ),
+    "simulated_paper_ops": (
+        "ops",
+        "world simulation of the paper's operations: the chain laid one relay at a time "
+        "(a 30 m hop, then a 60 s turret-turn survey), then the explorer images every 2R",
+        (
+            "robots: eq. 7 (relay chain plan); the unplaced relays move as one convoy",
+            "each placement: the relay's hop (or travel) to its slot, correction hops, then one "
+            "60 s turret turn surveying its landing site before the next relay is sent",
+            "the explorer waits at the foot until the chain is laid, then images every 2R",
+            "propellant counted but not limiting (Table 4 ignores it)",
+        ),
+    ),
+    "full_map": (
+        "full",
+        "the smallest team that maps the mission's coverage goal (95 % of the mappable "
+        "wall, every face a camera can reach) within Table 1's 0.5 kg of propellant per robot",
+        (
+            "bucket brigade, coverage stops (every mappable face), propellant limiting",
+            "team sizes searched by simulation from eq. 7 up (missions.full_map); n/a: none can",
+            "one robot's propellant reach bounds every team: robots cannot refuel",
+        ),
+    ),
+}
+
+
+def simulated_model(results: dict[tuple[float, float], dict[str, object]], name: str = "simulated"):
+    """A Table 4 map-time model (`mapping.feasibility.MapTimeModel`) backed by finished runs
+    of the simulated model `name` (NaN where no team reached the goal)."""
     from caveswarm.mapping.feasibility import MapTimeModel
 
     def fn(length_m, res, setup):
         d, r = np.broadcast_arrays(length_m, res)
         return np.vectorize(lambda a, b: results[(float(a), float(b))]["map_time_min"])(d, r)
 
+    label, description, extra = _SIM_DESCRIPTIONS[name]
     return MapTimeModel(
-        name="simulated", label="sim",
-        description="world simulation: bucket-brigade team, a panorama every 2R, map time when "
-                    "the last image reaches Base 0",
-        assumptions=("the paper's cave: straight 4 m x 3 m tube on Mars with a 10 m skylight",
-                     "robots: eq. 7 (relay chain plan); relays deploy in parallel",
-                     "one explorer images on the centreline every 2R (eq. 8's stops)",
-                     "propellant counted but not limiting (Table 4 ignores it)",
-                     "1 Mbit/s links, store-and-forward to Base 0"),
-        fn=fn)
+        name=name,
+        label=label,
+        description=description,
+        assumptions=(
+            "the paper's cave: straight 4 m x 3 m tube on Mars with a 10 m skylight",
+            *extra,
+            "1 Mbit/s links, store-and-forward to Base 0",
+        ),
+        fn=fn,
+    )
+
+
+def render_breakdowns(runs: dict[str, dict[tuple[float, float], dict[str, object]]]) -> str:
+    """Each simulated model's breakdown, titled, in SIMULATED_MODELS order."""
+    render = {
+        "simulated": render_breakdown,
+        "simulated_paper_ops": render_paper_ops_breakdown,
+        "full_map": render_full_map_breakdown,
+    }
+    return "\n".join(
+        f"\n{name}: where the time goes\n\n{render[name](runs[name])}"
+        for name in SIMULATED_MODELS
+        if name in runs
+    )
+
+
+def render_paper_ops_breakdown(results: dict[tuple[float, float], dict[str, object]]) -> str:
+    """The paper's operations cell by cell (minutes): the laying of the chain (relay moves and
+    dwells), then the explorer's imaging, hops, waits and the data tail."""
+    head = (
+        "| length m | res mm^2/px | robots | map time | relays placed | laying | relay moves "
+        "| dwells | panoramas (explorer) | imaging | explorer hops | other | data tail "
+        "| wall mapped |"
+    )
+    rows = [head, "|" + "---:|" * 14]
+    for (d, r), m in sorted(results.items()):
+        imaging = m["explorer_imaging_s"] / 60.0
+        tail = max(m["last_delivery_s"] - m["last_image_s"], 0.0) / 60.0
+        hops = m["explorer_hop_s"] / 60.0
+        laying = m["laying_s"] / 60.0
+        other = m["map_time_min"] - laying - imaging - hops - tail
+        cut = f" (cut short: {m['laying_cut_short']})" if m["laying_cut_short"] else ""
+        rows.append(
+            f"| {d:g} | {r:g} | {m['robots']} | {m['map_time_min']:.1f} | "
+            f"{m['relays_placed']}{cut} | {laying:.1f} | {m['laying_move_s'] / 60:.1f} | "
+            f"{m['laying_dwell_s'] / 60:.1f} | {round(m['explorer_imaging_s'] / 60)} | "
+            f"{imaging:.1f} | {hops:.1f} | {other:.1f} | {tail:.1f} | "
+            f"{100 * m['delivered_fraction']:.0f} % |"
+        )
+    note = (
+        "\nmap time = laying (relay moves + dwells) + imaging + explorer hops + other "
+        "(descent, the explorer's waits) + data tail. A dwell is one 60 s turret turn of the "
+        "placed relay's landing site.\n"
+    )
+    return "\n".join(rows) + "\n" + note
+
+
+def render_full_map_breakdown(results: dict[tuple[float, float], dict[str, object]]) -> str:
+    """The full-map search cell by cell: the smallest team, its map time, and every trial."""
+    head = (
+        "| length m | res mm^2/px | eq. 7 robots | robots needed | map time (min) | wall mapped "
+        "| propellant kg (most used) | reach m / needed m | teams tried (robots: mapped) |"
+    )
+    rows = [head, "|" + "---:|" * 8 + "---|"]
+    for (d, r), m in sorted(results.items()):
+        need = "none" if m["robots"] is None else str(m["robots"])
+        tried = ", ".join(f"{n}: {100 * f:.0f} %" for n, _, f, _ in m["trials"])
+        rows.append(
+            f"| {d:g} | {r:g} | {m['chain_robots']} | {need} | "
+            f"{m['map_time_min']:.1f} | {100 * m['delivered_fraction']:.0f} % | "
+            f"{m['propellant_kg']:g} ({m['max_fuel_used_kg']:.2f}) | "
+            f"{m['reach_m']:.0f} / {m['need_m']:.0f} | {tried} |"
+        )
+    note = (
+        "\nrobots needed: the smallest team whose mission maps the goal within the propellant "
+        "budget (none: no team can; reach: one robot's propellant reach from the foot of the "
+        "shaft, an upper bound for every team). map time: that team's.\n"
+    )
+    return "\n".join(rows) + "\n" + note
 
 
 def render_breakdown(results: dict[tuple[float, float], dict[str, object]]) -> str:
     """Where each simulated cell's time goes, as a markdown table (minutes unless marked)."""
-    head = ("| length m | res mm^2/px | robots | map time | panoramas | imaging | explorer hops "
-            "| waiting | data tail | wall mapped | propellant short |")
+    head = (
+        "| length m | res mm^2/px | robots | map time | panoramas | imaging | explorer hops "
+        "| waiting | data tail | wall mapped | propellant short |"
+    )
     rows = [head, "|" + "---:|" * 11]
     for (d, r), m in sorted(results.items()):
         imaging = 60.0 * m["panoramas"] / 60.0
@@ -119,12 +319,16 @@ def render_breakdown(results: dict[tuple[float, float], dict[str, object]]) -> s
         tail = max(m["last_delivery_s"] - m["last_image_s"], 0.0) / 60.0
         hops = m["explorer_hop_s"] / 60.0
         waiting = m["map_time_min"] - imaging - hops - tail
-        rows.append(f"| {d:g} | {r:g} | {m['robots']} | {m['map_time_min']:.1f} | "
-                    f"{m['panoramas']} | {imaging:.1f} | {hops:.1f} | {waiting:.1f} | "
-                    f"{tail:.1f} | {100 * m['delivered_fraction']:.0f} % | "
-                    f"{m['fuel_shortfall_kg']:.2f} kg ({m['robots_short_of_fuel']} robots) |")
-    note = ("\nmap time = imaging + explorer hops + waiting (descent, waiting for relays) + data "
-            "tail (last image to Base 0). wall mapped: share of the wall the rig could image at "
-            "that resolution from the floor. propellant short: beyond the Table 1 budget "
-            "(0.5 kg per robot), which the paper's Table 4 ignores.\n")
+        rows.append(
+            f"| {d:g} | {r:g} | {m['robots']} | {m['map_time_min']:.1f} | "
+            f"{m['panoramas']} | {imaging:.1f} | {hops:.1f} | {waiting:.1f} | "
+            f"{tail:.1f} | {100 * m['delivered_fraction']:.0f} % | "
+            f"{m['fuel_shortfall_kg']:.2f} kg ({m['robots_short_of_fuel']} robots) |"
+        )
+    note = (
+        "\nmap time = imaging + explorer hops + waiting (descent, waiting for relays) + data "
+        "tail (last image to Base 0). wall mapped: share of the wall the rig could image at "
+        "that resolution from the floor. propellant short: beyond the Table 1 budget "
+        "(0.5 kg per robot), which the paper's Table 4 ignores.\n"
+    )
     return "\n".join(rows) + "\n" + note

@@ -3,8 +3,12 @@
 from caveswarm.policies.base import Policy
 from caveswarm.policies.bucket_brigade import BucketBrigade
 from caveswarm.policies.frontier import FrontierTeam
+from caveswarm.policies.paper_ops import PaperOps
 from caveswarm.policies.random import RandomTeam
 
 POLICIES = {"bucket_brigade": BucketBrigade, "frontier": FrontierTeam, "random": RandomTeam}
+# mission.operations: how a team policy is sequenced ("parallel": the policy alone).
+OPERATIONS = {"paper": PaperOps}
 
-__all__ = ["POLICIES", "BucketBrigade", "FrontierTeam", "Policy", "RandomTeam"]
+__all__ = ["OPERATIONS", "POLICIES", "BucketBrigade", "FrontierTeam", "PaperOps", "Policy",
+           "RandomTeam"]
