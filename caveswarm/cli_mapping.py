@@ -149,6 +149,8 @@ def table4_cmd(
     runs = None
     if workers is not None and workers < 1:
         raise ConfigError("--workers", workers, "must be >= 1")
+    if stops not in ("paper", "coverage"):
+        raise ConfigError("--stops", stops, "must be paper (every 2R) or coverage (full map)")
     chosen: list = list(names)
     sim_names = [n for n in names if n in SIMULATED_MODELS]
     if simulate and not sim_names:

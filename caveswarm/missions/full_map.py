@@ -14,7 +14,7 @@ The search:
    foot of the shaft along the centreline (the hop planner in this cave, the robot's mass
    falling hop by hop), against the distance the goal needs imaged (the nearest goal fraction
    of the target wall, less one camera range). Robots cannot refuel, so no team reaches a goal
-   beyond one robot's reach; the eq. 7 team is still run once, to show what it gets.
+   beyond one robot's reach (with `confirm`, the eq. 7 team is run once to show what it gets).
 2. Otherwise: the eq. 7 team (the relay chain plus one explorer), then larger teams, 2, 4, 8,
    ... robots more (extra robots are mappers sharing the sweep), until one meets the goal; then
    bisection between the largest that failed and the smallest that met it. If the eq. 7 team
@@ -122,10 +122,15 @@ def goal_distance_m(world) -> float:
 
 
 def smallest_team(
-    scenario: Scenario, max_robots: int | None = None, explorer_metrics: bool = False
+    scenario: Scenario,
+    max_robots: int | None = None,
+    explorer_metrics: bool = False,
+    confirm: bool = False,
 ) -> TeamSearch:
     """The smallest team that meets `scenario`'s coverage goal, by simulation (module doc).
-    `scenario` is run as given (use `full_map_scenario` for the full-map plan)."""
+    `scenario` is run as given (use `full_map_scenario` for the full-map plan). `confirm`: run
+    the eq. 7 team even when the propellant bound already rules every team out (a long
+    mission: the team maps until its propellant is spent)."""
     from caveswarm.missions import run_mission
     from caveswarm.sim.world import World, build_cave, team_size
 
@@ -151,7 +156,8 @@ def smallest_team(
         return _met(runs[n], goal)
 
     if out.reach_m < out.need_m:
-        trial(chain)
+        if confirm:
+            trial(chain)
         out.reason = (
             f"one robot's propellant reaches {out.reach_m:.0f} m from the foot of the "
             f"shaft; the goal ({100 * goal:.0f} % of the wall) needs {out.need_m:.0f} m"

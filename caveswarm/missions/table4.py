@@ -294,7 +294,7 @@ def render_full_map_breakdown(results: dict[tuple[float, float], dict[str, objec
         tried = ", ".join(f"{n}: {100 * f:.0f} %" for n, _, f, _ in m["trials"])
         rows.append(
             f"| {d:g} | {r:g} | {m['chain_robots']} | {need} | "
-            f"{m['map_time_min']:.1f} | {100 * m['delivered_fraction']:.0f} % | "
+            f"{m['map_time_min']:.1f} | {_pct(m['delivered_fraction'])} | "
             f"{m['propellant_kg']:g} ({m['max_fuel_used_kg']:.2f}) | "
             f"{m['reach_m']:.0f} / {m['need_m']:.0f} | {tried} |"
         )
@@ -304,6 +304,10 @@ def render_full_map_breakdown(results: dict[tuple[float, float], dict[str, objec
         "shaft, an upper bound for every team). map time: that team's.\n"
     )
     return "\n".join(rows) + "\n" + note
+
+
+def _pct(x: float) -> str:
+    return f"{100 * x:.0f} %" if np.isfinite(x) else "-"
 
 
 def render_breakdown(results: dict[tuple[float, float], dict[str, object]]) -> str:
