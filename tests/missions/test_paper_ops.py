@@ -37,10 +37,16 @@ def test_the_chain_is_laid_one_relay_at_a_time(paper_world) -> None:
     log = world.log
     surveys = []
     for k, r in enumerate(policy.relays):
-        moves = [e for e in log.events if e.robot == r and e.action in ("hop", "travel")
-                 and e.outcome == "started"]
-        panos = [e for e in log.events if e.robot == r and e.action == "panorama"
-                 and e.outcome == "started"]
+        moves = [
+            e
+            for e in log.events
+            if e.robot == r and e.action in ("hop", "travel") and e.outcome == "started"
+        ]
+        panos = [
+            e
+            for e in log.events
+            if e.robot == r and e.action == "panorama" and e.outcome == "started"
+        ]
         assert len(panos) == 1, "each relay surveys its landing site exactly once"
         assert panos[0].t_s >= max(e.t_s for e in moves) - 1e-9  # after its last move
         if k:
@@ -56,8 +62,11 @@ def test_the_chain_is_laid_one_relay_at_a_time(paper_world) -> None:
         assert np.linalg.norm(world.pos[r] - policy.slots[k]) < 0.05 + 1e-9
     # The explorer moves only once the last relay's survey is over.
     e = policy.explorer
-    first = min(ev.t_s for ev in log.events if ev.robot == e and ev.action in ("hop", "travel")
-                and ev.outcome == "started")
+    first = min(
+        ev.t_s
+        for ev in log.events
+        if ev.robot == e and ev.action in ("hop", "travel") and ev.outcome == "started"
+    )
     assert first >= surveys[-1] - 1e-9
 
 
@@ -100,8 +109,9 @@ def test_bad_operations_name_the_field(value) -> None:
 
 
 def test_paper_operations_need_a_policy_with_relay_slots() -> None:
-    sc = _scenario("paper").with_overrides({"mission.policy": "random",
-                                            "mission.policy_params": {}})
+    sc = _scenario("paper").with_overrides(
+        {"mission.policy": "random", "mission.policy_params": {}}
+    )
     with pytest.raises(ConfigError) as exc:
         run_mission(sc)
     assert exc.value.field == "mission.operations"

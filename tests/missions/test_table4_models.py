@@ -39,8 +39,9 @@ def test_simulate_alone_is_the_parallel_model() -> None:
 
 
 def test_paper_operations_cost_more_than_parallel_by_the_laying() -> None:
-    runs = simulate_models(["simulated_paper_ops", "simulated"], [120.0], [80.0],
-                           workers=1, progress=False)
+    runs = simulate_models(
+        ["simulated_paper_ops", "simulated"], [120.0], [80.0], workers=1, progress=False
+    )
     ops = runs["simulated_paper_ops"][(120.0, 80.0)]
     par = runs["simulated"][(120.0, 80.0)]
     assert ops["model"] == "simulated_paper_ops" and par["model"] == "simulated"
@@ -61,9 +62,22 @@ def test_paper_operations_cost_more_than_parallel_by_the_laying() -> None:
     ],
 )
 def test_bad_flags_are_one_line_exit_2(args, needle) -> None:
-    out = subprocess.run([sys.executable, "-m", "caveswarm", "table4", *args,
-                          "--lengths", "120", "--resolutions", "80"],
-                         capture_output=True, text=True, timeout=600)
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "caveswarm",
+            "table4",
+            *args,
+            "--lengths",
+            "120",
+            "--resolutions",
+            "80",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert out.returncode == 2, out.stderr
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and needle in lines[0], out.stderr
@@ -78,8 +92,9 @@ def test_simulate_models_refuses_an_analytic_model() -> None:
 
 @pytest.mark.slow
 def test_full_map_finds_the_smallest_team_within_the_budget() -> None:
-    sc = full_map_scenario(cell_scenario(120.0, 80.0).with_overrides(
-        {"mission.coverage_fraction": 0.95}))
+    sc = full_map_scenario(
+        cell_scenario(120.0, 80.0).with_overrides({"mission.coverage_fraction": 0.95})
+    )
     res = smallest_team(sc)
     assert res.best is not None and res.reason == ""
     n = res.robots
