@@ -36,6 +36,8 @@ MAX_TEAM_FACTOR = 4
 MIN_MAX_ROBOTS = 24
 # What a full-map mission changes in a scenario: the coverage plan, propellant that limits.
 FULL_MAP_OVERRIDES = {"team.propellant_limit": True}
+# The reach bound shortens a refused hop down to this (m), as the teams do (`hop_cap`).
+MIN_HOP_M = 1.0
 
 
 @dataclass
@@ -73,7 +75,8 @@ def _met(m: dict[str, Any], goal: float) -> bool:
 def propellant_reach_m(world) -> float:
     """How far (m along the main passage from the foot of the shaft) one robot with a full load
     gets after the descent, in relay-spacing hops (30 m, `WorldOptions.travel_hop_m`) planned
-    on the mesh, its mass falling hop by hop. An upper bound: mapping costs more."""
+    on the mesh, its mass falling hop by hop; a hop the planner refuses (a bend, a boulder) is
+    halved, down to 1 m, as the teams do. An upper bound: mapping costs more."""
     from caveswarm.physics.hop import skylight_descent
     from caveswarm.sim.routes import resting_point
 
@@ -91,17 +94,22 @@ def propellant_reach_m(world) -> float:
     )
     s0 = float(cave.locate(cave.base1[None])[0][0])
     end = float(cave.passages[0].station_m[-1])
-    step = world.options.travel_hop_m
+    full_step = step = world.options.travel_hop_m
     s, pos = s0, resting_point(cave, 0, s0, 0.0, robot.radius_m)
     while s < end - 1e-6 and fuel > 0.0:
         nxt = min(s + step, end)
         target = resting_point(cave, 0, nxt, 0.0, robot.radius_m)
         plan = world.plan_hops(pos[None], target[None], np.array([fuel]))
         cost = float(plan.propellant_kg[0])
-        if not bool(plan.feasible[0]) or cost > fuel:
+        if not bool(plan.feasible[0]) or not np.isfinite(target).all():
+            if step <= MIN_HOP_M:
+                break  # not even a short hop gets past here
+            step = max(step / 2.0, MIN_HOP_M)  # a bend or a boulder: shorter hops, as teams do
+            continue
+        if cost > fuel:
             break
         fuel -= cost
-        s, pos = nxt, target
+        s, pos, step = nxt, target, full_step
     return s - s0
 
 
