@@ -4,6 +4,7 @@ from caveswarm.policies.base import Policy
 from caveswarm.policies.bucket_brigade import BucketBrigade
 from caveswarm.policies.frontier import FrontierTeam
 from caveswarm.policies.fuel_aware import FuelAwareTeam
+from caveswarm.policies.paper_ops import PaperOps
 from caveswarm.policies.random import RandomTeam
 
 POLICIES = {
@@ -12,5 +13,16 @@ POLICIES = {
     "frontier": FrontierTeam,
     "random": RandomTeam,
 }
+# mission.operations: how a team policy is sequenced ("parallel": the policy alone).
+OPERATIONS = {"paper": PaperOps}
 
-__all__ = ["POLICIES", "BucketBrigade", "FrontierTeam", "FuelAwareTeam", "Policy", "RandomTeam"]
+__all__ = [
+    "OPERATIONS",
+    "POLICIES",
+    "BucketBrigade",
+    "FrontierTeam",
+    "FuelAwareTeam",
+    "PaperOps",
+    "Policy",
+    "RandomTeam",
+]
