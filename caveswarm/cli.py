@@ -157,10 +157,11 @@ def _register() -> None:
     from caveswarm.cli_radio import relays_cmd
     from caveswarm.cli_sim import simulate_cmd
     from caveswarm.cli_sweep import report_cmd, sweep_cmd
+    from caveswarm.cli_view import view_cmd
     from caveswarm.viz.mapping_figures import FIGURES
 
     for cmd in (table4_cmd, simulate_cmd, propellants_cmd, relays_cmd, figures_cmd, sweep_cmd,
-                report_cmd):
+                report_cmd, view_cmd):
         cli.add_command(cmd)
     for name, fn in FIGURES.items():
         register_figure(_into_dir(name, fn))

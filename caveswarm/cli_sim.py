@@ -239,6 +239,7 @@ def write_outputs(
         lines += [f"{a:.3f},{b:.6f},{c:.6f}" for a, b, c in zip(t, imaged, delivered, strict=True)]
         (stage / "coverage_vs_time.csv").write_text("\n".join(lines) + "\n")
         mission_figures(world, stage, recorder, animation=animation)
+        _write_page(world, sc, times, stage)
         names = sorted(p.name for p in stage.iterdir() if not p.name.startswith("."))
         if not out_dir.exists():
             os.chmod(stage, 0o777 & ~_umask())
@@ -249,6 +250,18 @@ def write_outputs(
         return names
     finally:
         shutil.rmtree(stage, ignore_errors=True)
+
+
+def _write_page(world, sc, times, stage: Path) -> None:
+    """Per-face times and resolutions (faces.npz, what `caveswarm view` reads) and the 3D page
+    (mission.html). Links are recomputed by a fresh World sharing the cave."""
+    from caveswarm.sim.world import World
+    from caveswarm.viz.viewer import FACE_FILE, PAGE_FILE, FaceRecord, mission_page
+
+    faces = FaceRecord.from_world(world, times)
+    faces.save(stage / FACE_FILE)
+    calc = World(sc, cave=world.cave, options=world.options)
+    mission_page(calc, world.log, faces, stage / PAGE_FILE, world.t, world.outcome)
 
 
 def _umask() -> int:
