@@ -13,7 +13,9 @@
   // ---- data ------------------------------------------------------------------------------
   async function unpack() {
     const text = document.getElementById("cs-data").textContent.trim();
-    const raw = Uint8Array.from(atob(text), (c) => c.charCodeAt(0));
+    const bin = atob(text);
+    const raw = new Uint8Array(bin.length); // (Uint8Array.from with a map is 100x slower)
+    for (let i = 0; i < bin.length; i++) raw[i] = bin.charCodeAt(i);
     const stream = new Blob([raw]).stream().pipeThrough(new DecompressionStream("gzip"));
     const buf = await new Response(stream).arrayBuffer();
     const kinds = { f4: Float32Array, u4: Uint32Array, i4: Int32Array, u2: Uint16Array,
@@ -121,11 +123,11 @@
     const nf = data.faces.length / 3, rgb = [0, 0, 0];
     const other = linear(C.other), none = linear(C.not_imaged), img = linear(C.imaged),
           del = linear(C.delivered);
+    const passages = C.passages.map(linear);
     for (let f = 0; f < nf; f++) {
       let col = null;
       if (meta.kind === "cave") {
-        if (mode === "passage") col = linear(C.passages[data.face_passage[f] % C.passages.length]);
-        else col = other;
+        col = mode === "passage" ? passages[data.face_passage[f] % passages.length] : other;
       } else if (!data.target[f]) {
         col = other;
       } else if (mode === "cover") {
@@ -513,6 +515,14 @@
   api.setMode = (m) => { mode = m; legend(); refresh(); api.renderNow(); };
   api.setView = (k) => { setView(k); api.renderNow(); };
   api.setShaded = (on) => { setShaded(on); api.renderNow(); };
+  // Overlays on or off: tracks, links, routes, robots, labels (tests hide them to see walls).
+  api.show = (what, on) => {
+    if (what === "tracks") dyn.tracks.forEach((t) => { t.visible = on; });
+    else if (what === "robots") dyn.robots.forEach((r) => { r.visible = on && r.visible; });
+    else if (what === "labels") document.getElementById("cs-labels").style.display = on ? "" : "none";
+    else if (dyn[what]) dyn[what].visible = on;
+    api.renderNow();
+  };
   api.state = () => ({ frame, frames: data.frame_t ? data.frame_t.length : 0, t: tNow,
     delivered: api.delivered, imaged: api.imaged,
     text: meta.kind === "mission" ? document.getElementById("cs-delivered").textContent : "" });
@@ -525,6 +535,10 @@
     for (let a = 0; a < nx; a++) {
       for (let b = 0; b < ny; b++) {
         const x = Math.round(((a + 0.5) / nx) * w), y = Math.round(((b + 0.5) / ny) * h);
+        if (document.elementFromPoint(x, y) !== renderer.domElement) {
+          out.push({ x, y, cls: "covered" }); // under a panel of the page
+          continue;
+        }
         ndc.set((x / w) * 2 - 1, 1 - (y / h) * 2);
         rc.setFromCamera(ndc, camera);
         const hit = rc.intersectObject(caveMesh, false)[0];
@@ -546,15 +560,18 @@
       data = await unpack();
       api.timings.unpacked = performance.now();
       buildCave();
+      api.timings.mesh = performance.now();
       buildCommon();
       if (meta.kind === "mission") buildMission();
       buildUI();
+      api.timings.built = performance.now();
       window.addEventListener("resize", resize);
       controls.addEventListener("change", render);
       resize();
       setView(meta.views[0].key);
       if (meta.kind === "mission") setFrame(data.frame_t.length - 1);
       else { paintFaces(); }
+      api.timings.painted = performance.now();
       api.renderNow();
       renderer.getContext().finish(); // the first frame drawn, not just queued
       api.timings.drawn = performance.now();

@@ -199,22 +199,34 @@ class DisplayMesh:
 
 
 def display_mesh(cave: Cave, max_faces: int = DISPLAY_FACE_LIMIT) -> DisplayMesh:
-    """The cave mesh as drawn: whole up to `max_faces`; above it, decimated by quadric error
-    (fast_simplification, when installed, through trimesh) to `max_faces`, each display face
-    taking the state of the nearest full-mesh face by centroid."""
-    mesh = cave.mesh
-    n = len(mesh.faces)
-    ident = np.arange(n)
+    """The cave mesh as drawn: whole up to `max_faces`; above it, decimated by vertex
+    clustering (Rossignac and Borrel 1993: vertices snapped to a grid of cells and merged,
+    faces that collapse dropped), the cell grown until at most `max_faces` remain. Each kept
+    face is one of the full mesh's, so it shows that face's coverage state exactly."""
+    v = np.asarray(cave.mesh.vertices, np.float64)
+    f = np.asarray(cave.mesh.faces, np.int64)
+    n = len(f)
     if n <= max_faces:
-        return DisplayMesh(np.asarray(mesh.vertices), np.asarray(mesh.faces), ident, n)
-    try:
-        small = mesh.simplify_quadric_decimation(face_count=int(max_faces))
-    except (ImportError, ModuleNotFoundError, ValueError):
-        return DisplayMesh(np.asarray(mesh.vertices), np.asarray(mesh.faces), ident, n)
-    from scipy.spatial import cKDTree
-
-    _, src = cKDTree(mesh.triangles_center).query(small.triangles_center)
-    return DisplayMesh(np.asarray(small.vertices), np.asarray(small.faces), src, n)
+        return DisplayMesh(v, f, np.arange(n), n)
+    # About two faces per cell the surface crosses: cells of sqrt(2 area / faces) to start.
+    cell = math.sqrt(2.0 * float(cave.mesh.area) / max_faces)
+    lo = v.min(axis=0)
+    for _ in range(12):
+        grid = np.floor((v - lo) / cell).astype(np.int64)
+        key = np.ravel_multi_index(grid.T, grid.max(axis=0) + 1)
+        _, cluster = np.unique(key, return_inverse=True)
+        cf = cluster[f]
+        live = (cf[:, 0] != cf[:, 1]) & (cf[:, 1] != cf[:, 2]) & (cf[:, 0] != cf[:, 2])
+        # Two faces on the same three clusters are one face now (keep the first).
+        _, first = np.unique(np.sort(cf[live], axis=1), axis=0, return_index=True)
+        src = np.flatnonzero(live)[np.sort(first)]
+        if len(src) <= max_faces:
+            break
+        cell *= 1.05 * math.sqrt(len(src) / max_faces)
+    k = cluster.max() + 1
+    count = np.bincount(cluster, minlength=k)[:, None]
+    centre = np.stack([np.bincount(cluster, v[:, j], minlength=k) for j in range(3)], axis=1)
+    return DisplayMesh(centre / count, cf[src], src, n)
 
 
 def _passage_names(cave: Cave) -> list[str]:
