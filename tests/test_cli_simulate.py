@@ -33,6 +33,8 @@ OUTPUTS = {
     "timeline.png",
     "coverage_vs_time.png",
     "mission.gif",
+    "faces.npz",
+    "mission.html",
 }
 
 

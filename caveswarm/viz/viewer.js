@@ -273,6 +273,12 @@
       m.visible = false;
       dyn.failed.push(m);
     }
+    dyn.mute = [];
+    for (let i = 0; i < N; i++) {
+      const m = marker([0, 0, 0], "x", C.radio_lost, 14);
+      m.visible = false;
+      dyn.mute.push(m);
+    }
     const maxLinks = meta.max_links;
     const mk = (colour) => {
       const geo = new T.BufferGeometry();
@@ -317,9 +323,12 @@
       const j = (k * N + i) * 3, st = data.robot_status[k * N + i];
       const p = [data.robot_pos[j], data.robot_pos[j + 1], data.robot_pos[j + 2]];
       dyn.robots[i].position.set(p[0], p[1], p[2]);
-      dyn.robots[i].visible = st === 1; // active (stowed robots wait on the rim at Base 0)
+      // active (1) or radio lost (3); stowed robots wait on the rim at Base 0
+      dyn.robots[i].visible = st === 1 || st === 3;
       dyn.failed[i].position.set(p[0], p[1], p[2]);
       dyn.failed[i].visible = st === 2;
+      dyn.mute[i].position.set(p[0], p[1], p[2]);
+      dyn.mute[i].visible = st === 3;
       const tt = dyn.tracks[i].userData.t;
       let lo = 0, hi = tt.length; // vertices with t <= now
       while (lo < hi) { const m = (lo + hi) >> 1; if (tt[m] <= tNow) lo = m + 1; else hi = m; }
@@ -331,9 +340,9 @@
     });
     const nr = fillSegments(dyn.routes, k, (k, cb) => {
       const M = N + 2;
-      for (let v = 2; v < M; v++) {
+      for (let v = 1; v < M; v++) {
         const u = data.route_next[k * M + v];
-        if (u >= 0 && data.robot_status[k * N + v - 2] === 1) cb(v, u);
+        if (u >= 0 && (v === 1 || data.robot_status[k * N + v - 2] === 1)) cb(v, u);
       }
     });
     for (const R of dyn.rocks) {
@@ -341,12 +350,12 @@
       R.m.visible = on;
       R.el.dataset.hidden = on ? "0" : "1";
     }
-    let active = 0, failed = 0;
+    let active = 0, failed = 0, mute = 0;
     for (let i = 0; i < N; i++) {
       const st = data.robot_status[k * N + i];
-      active += st === 1; failed += st === 2;
+      active += st === 1 || st === 3; failed += st === 2; mute += st === 3;
     }
-    return { links: nl, routed: nr, active, failed };
+    return { links: nl, routed: nr, active, failed, mute };
   }
 
   function curveAt(t) {
@@ -377,7 +386,8 @@
     document.getElementById("cs-delivered").textContent = (100 * c.delivered).toFixed(1) + " %";
     document.getElementById("cs-imaged").textContent = (100 * c.imaged).toFixed(1) + " %";
     document.getElementById("cs-team").textContent =
-      `${s.active} in the cave, ${s.failed} failed; ${s.links} links, ${s.routed} routed to Base 0`;
+      `${s.active} in the cave, ${s.failed} failed` + (s.mute ? `, ${s.mute} without radio` : "") +
+      `; ${s.links} links, ${s.routed} routed to Base 0`;
     render();
   }
 
@@ -423,6 +433,14 @@
       html += `<div class="bar" style="background:${ramp}"></div><div class="ticks">` +
         `<span>${m.lo}</span><span>${m.unit}</span><span>${m.hi}</span></div>` +
         sw(C.not_imaged, "not delivered yet") + sw(C.other, "not a target wall");
+    }
+    if (meta.kind === "mission") {
+      const ln = (c, t) => `<div><span class="ln" style="background:${c}"></span>${t}</div>`;
+      const mk = (c, g, t) => `<div><span class="mk" style="color:${c}">${g}</span>${t}</div>`;
+      html += "<h4>marks</h4>" + mk("#dddddd", "●", "robot (its arcs in its colour)") +
+        ln(C.link, "radio link") + ln(C.route, "route to Base 0") +
+        mk(C.failed, "✕", "failed robot") + mk(C.radio_lost, "✕", "radio lost") +
+        mk(C.rockfall, "▲", "rock fall (passage closed)");
     }
     el.innerHTML = html;
   }

@@ -59,6 +59,7 @@ COLOURS = {
     "link": "#56b4e9",
     "route": "#f0e442",
     "failed": "#ff3b30",
+    "radio_lost": "#ffb000",
     "rockfall": "#ff8a5c",
     # viridis at 9 evenly spaced points (matplotlib), for every continuous scale
     "ramp": [
@@ -360,8 +361,12 @@ def _decimation_note(dm: DisplayMesh) -> str:
     return f" (drawn with {dm.faces.shape[0]:,}, decimated for display)"
 
 
+RADIO_LOST = 3  # a status code of the page only (the World's are stowed, active, failed)
+
+
 def _frame_links(world: World, replay: MissionReplay, frame_t: np.ndarray, rocks: list[dict]):
-    """Per shown time: robot positions (K, N, 3), status codes (K, N), link pairs and the
+    """Per shown time: robot positions (K, N, 3), status codes (K, N: the World's, and
+    RADIO_LOST), link pairs and the
     next hop of every node on its route to Base 0 ((K, N + 2), -1 none).
 
     `world` is used as a calculator and must be a World that no mission is using: its robot
@@ -378,8 +383,10 @@ def _frame_links(world: World, replay: MissionReplay, frame_t: np.ndarray, rocks
     for k, t in enumerate(frame_t):
         pos[k] = replay.positions_at(float(t))
         status[k] = [code[s] for s in replay.status_at(float(t))]
+        # 3: in the cave with its radio lost (it still moves and images, but relays nothing)
+        status[k][(status[k] == ACTIVE) & (replay.radio_fail_s <= t)] = RADIO_LOST
         world.pos = pos[k].copy()
-        world.status = status[k].astype(np.int64)
+        world.status = np.where(status[k] == RADIO_LOST, ACTIVE, status[k]).astype(np.int64)
         world.radio_ok = replay.radio_fail_s > t
         world._rock_closed = [(r["passage"], r["station_m"]) for r in rocks if r["t_s"] <= t]
         world._links_dirty = True
