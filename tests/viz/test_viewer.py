@@ -14,9 +14,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from tests.conftest import cached_cave
-
 from caveswarm.viz.viewer import COLOURS, FaceRecord, display_mesh
+from tests.conftest import cached_cave
 
 READY = "window.caveswarmViewer && window.caveswarmViewer.ready"
 # A short mission with a planned robot loss and a rock fall, so every marker has something
@@ -95,9 +94,7 @@ def test_the_page_is_self_contained_and_carries_the_mission(run):
     faces = FaceRecord.load(run / "faces.npz")
     assert meta["kind"] == "mission" and meta["display"]["faces"] == faces.target.size
     np.testing.assert_array_equal(arrays["target"].astype(bool), faces.target)
-    np.testing.assert_array_equal(
-        arrays["delivered_t"], faces.delivered_t_s.astype(np.float32)
-    )
+    np.testing.assert_array_equal(arrays["delivered_t"], faces.delivered_t_s.astype(np.float32))
     k = arrays["frame_t"].size
     assert arrays["robot_status"].size == k * meta["n_robots"]
     # The planned loss shows as failed from its time on, and the rock fall is placed.
