@@ -28,7 +28,13 @@ from caveswarm.errors import ConfigError
     default=None,
     help="times of the mission the slider steps through [default: 240]",
 )
-def view_cmd(source: Path, output: Path | None, frames: int | None) -> None:
+@click.option(
+    "--max-faces",
+    type=int,
+    default=None,
+    help="draw a mesh decimated to at most this many faces above it [default: 500,000]",
+)
+def view_cmd(source: Path, output: Path | None, frames: int | None, max_faces: int | None) -> None:
     """Write a self-contained 3D page (HTML, works offline) of SOURCE and print its path.
 
     SOURCE is a folder written by `caveswarm simulate --out` (the mission: coverage, team,
@@ -36,18 +42,21 @@ def view_cmd(source: Path, output: Path | None, frames: int | None) -> None:
     with its passages, centrelines and clearance).
     """
     from caveswarm.cli import _writable
-    from caveswarm.viz.viewer import DEFAULT_FRAMES, PAGE_FILE
+    from caveswarm.viz.viewer import DEFAULT_FRAMES, DISPLAY_FACE_LIMIT, PAGE_FILE
 
     if frames is not None and not 2 <= frames <= 5000:
         raise ConfigError("--frames", frames, "must be in [2, 5000]")
+    if max_faces is not None and max_faces < 1000:
+        raise ConfigError("--max-faces", max_faces, "must be >= 1000")
+    max_faces = max_faces or DISPLAY_FACE_LIMIT
     if source.is_dir():
         out = output or source / PAGE_FILE
         _writable(out, "--output")
-        path = _mission(source, out, frames or DEFAULT_FRAMES)
+        path = _mission(source, out, frames or DEFAULT_FRAMES, max_faces)
     elif source.is_file():
         out = output or source.with_suffix(".html")
         _writable(out, "--output")
-        path = _cave(source, out)
+        path = _cave(source, out, max_faces)
     else:
         raise ConfigError(
             "source", str(source), "no such folder or file (a `simulate --out` folder or a cave)"
@@ -56,7 +65,7 @@ def view_cmd(source: Path, output: Path | None, frames: int | None) -> None:
     click.echo(f"wrote {path} ({size / 1e6:.1f} MB); open it in a browser")
 
 
-def _mission(run_dir: Path, out: Path, frames: int) -> Path:
+def _mission(run_dir: Path, out: Path, frames: int, max_faces: int) -> Path:
     from caveswarm.config import Scenario
     from caveswarm.sim.events import EventLog
     from caveswarm.sim.world import World
@@ -78,14 +87,15 @@ def _mission(run_dir: Path, out: Path, frames: int) -> Path:
         raise ConfigError(
             "source", str(summary_path), f"is not a mission summary ({exc})"
         ) from None
+    faces = FaceRecord.load(run_dir / FACE_FILE)  # before the World: a missing file is quick
     world = World(scenario)  # never stepped: the cave, the team and the radio model
-    faces = FaceRecord.load(run_dir / FACE_FILE, n_faces=len(world.cave.mesh.faces))
+    faces.check(len(world.cave.mesh.faces), run_dir)
     log = EventLog.load(log_path)
-    return mission_page(world, log, faces, out, t_end, outcome, frames=frames)
+    return mission_page(world, log, faces, out, t_end, outcome, frames=frames, max_faces=max_faces)
 
 
-def _cave(path: Path, out: Path) -> Path:
+def _cave(path: Path, out: Path, max_faces: int) -> Path:
     from caveswarm.cave import load_cave
     from caveswarm.viz.viewer import cave_page
 
-    return cave_page(load_cave(path), out)
+    return cave_page(load_cave(path), out, max_faces=max_faces)

@@ -46,10 +46,10 @@ FACE_FILE = "faces.npz"
 _HERE = Path(__file__).resolve().parent
 # Shown times of a mission: evenly spaced, the last one at the end of the mission.
 DEFAULT_FRAMES = 240
-# Above this many faces the display mesh is decimated (the coverage data stays per face of
-# the full mesh; each display face shows the state of the full-mesh face nearest it). At the
-# limit a page loads in about 2 s in headless Chromium with software rendering.
-DISPLAY_FACE_LIMIT = 1_200_000
+# Above this many faces the display mesh is decimated (the coverage data stay per face of the
+# full mesh; each drawn face is one of the full mesh's). The paper cave has about 196 k faces a
+# km: 1 km is drawn whole, 5 km (964 k faces) decimated (docs/viewer.md has the figures).
+DISPLAY_FACE_LIMIT = 500_000
 
 # Colours (sRGB). The wall classes are the 2D figures' (mission_figures.COVER_COLOURS).
 COLOURS = {
@@ -132,8 +132,18 @@ class FaceRecord:
             tmp.unlink(missing_ok=True)
         return path
 
+    def check(self, n_faces: int, run_dir: str | os.PathLike) -> None:
+        """Refuse a record made for another mesh than the cave's (`n_faces` faces)."""
+        if self.target.size != n_faces:
+            raise ConfigError(
+                "run folder",
+                str(run_dir),
+                f"{FACE_FILE} has {self.target.size} faces but the scenario's cave has "
+                f"{n_faces} (made by another version of the cave generator?)",
+            )
+
     @classmethod
-    def load(cls, path: str | os.PathLike, n_faces: int | None = None) -> FaceRecord:
+    def load(cls, path: str | os.PathLike) -> FaceRecord:
         path = Path(path)
         if not path.is_file():
             raise ConfigError(
@@ -151,13 +161,6 @@ class FaceRecord:
                 z["area_m2"],
                 float(z["res_target_mm2_per_px"]),
                 bool(z["exact_times"]),
-            )
-        if n_faces is not None and rec.target.size != n_faces:
-            raise ConfigError(
-                "run folder",
-                str(path.parent),
-                f"{path.name} has {rec.target.size} faces but the scenario's cave has "
-                f"{n_faces} (made by another version of the cave generator?)",
             )
         return rec
 
@@ -417,10 +420,7 @@ def mission_page(
     from caveswarm.viz.mission_figures import MissionReplay, coverage_curve
 
     cave = world.cave
-    if faces.target.size != len(cave.mesh.faces):
-        raise ConfigError(
-            "faces", faces.target.size, f"must match the cave's {len(cave.mesh.faces)}"
-        )
+    faces.check(len(cave.mesh.faces), "the mission")
     replay = MissionReplay.from_log(log, cave, n_robots=world.n, t_end_s=t_end_s,
                                     travel_hop_m=world.options.travel_hop_m,
                                     radius_m=world.robot.radius_m)  # fmt: skip

@@ -234,7 +234,9 @@ def test_play_advances_the_clock(mission_page):
 
 def test_cave_page_shows_the_cave_with_its_centreline(tmp_path, browser, artifacts):
     glb = tmp_path / "cave.glb"
-    res = caveswarm("generate", "--length", "150", "--n-branches", "1", "-o", str(glb))
+    res = caveswarm(
+        "generate", "--length", "80", "--n-branches", "1", "--branch-length", "30", "-o", str(glb)
+    )
     assert res.returncode == 0, res.stderr
     res = caveswarm("view", str(glb))
     assert res.returncode == 0, res.stderr
