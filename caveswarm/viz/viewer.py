@@ -293,7 +293,7 @@ def _views(cave: Cave) -> list[dict[str, Any]]:
             "key": "overview",
             "name": "whole cave",
             "help": "the whole cave from above and to one side",
-            "from": (centre + span * np.array([-0.25, -0.55, 0.45])).tolist(),
+            "from": (centre + span * np.array([-0.1, -0.85, 0.5])).tolist(),
             "to": centre.tolist(),
         },
     ]
