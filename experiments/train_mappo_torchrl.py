@@ -123,7 +123,8 @@ def evaluate(variant: str, actor_net, seeds: list[int]) -> list[float]:
                 logits = actor_net(torch.from_numpy(x)).masked_fill(~torch.from_numpy(m), -1e9)
             act = torch.multinomial(torch.softmax(logits, -1), 1, generator=gen)[:, 0].tolist()
             obs, rew, term, trunc, infos = penv.step(
-                {a: act[penv.agent_index[a]] for a in penv.agents})
+                {a: act[penv.agent_index[a]] for a in penv.agents}
+            )
             total += max(rew.values(), default=0.0)
         out.append(total)
     return out
