@@ -41,7 +41,7 @@ def view_cmd(source: Path, output: Path | None, frames: int | None, max_faces: i
     radio and faults over time) or a cave file written by `caveswarm generate -o` (the cave
     with its passages, centrelines and clearance).
     """
-    from caveswarm.cli import _writable
+    from caveswarm.outputs import check_output
     from caveswarm.viz.viewer import DEFAULT_FRAMES, DISPLAY_FACE_LIMIT, PAGE_FILE
 
     if frames is not None and not 2 <= frames <= 5000:
@@ -51,11 +51,11 @@ def view_cmd(source: Path, output: Path | None, frames: int | None, max_faces: i
     max_faces = max_faces or DISPLAY_FACE_LIMIT
     if source.is_dir():
         out = output or source / PAGE_FILE
-        _writable(out, "--output")
+        check_output(out, "--output", suffixes=(".html",))
         path = _mission(source, out, frames or DEFAULT_FRAMES, max_faces)
     elif source.is_file():
         out = output or source.with_suffix(".html")
-        _writable(out, "--output")
+        check_output(out, "--output", suffixes=(".html",))
         path = _cave(source, out, max_faces)
     else:
         raise ConfigError(

@@ -25,6 +25,7 @@ MISSION = [
     "--set", "cave.length_m=120",
     "--set", "team.n_robots=6",
     "--set", "mission.resolution_mm2_per_px=50",
+    "--policy", "bucket_brigade",
     "--set", "mission.policy_params.stops=paper",
     "--set", "faults.losses=[{t_s=300.0, robot=3}]",
     "--set", "faults.rockfalls=[{t_s=420.0, station_m=100.0}]",
