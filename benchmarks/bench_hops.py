@@ -14,7 +14,9 @@ import time
 
 import numpy as np
 
-from caveswarm.physics.hop import HopConfig, ballistic_min_dv, plan_hops, plan_hops_analytic
+from caveswarm.physics.ballistics import ballistic_min_dv
+from caveswarm.physics.hop_plan import HopConfig, plan_hops_analytic
+from caveswarm.physics.hop_planner import plan_hops
 
 
 def _median_rate(fn, n_items: int, repeats: int) -> float:

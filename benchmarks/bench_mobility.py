@@ -20,7 +20,7 @@ from caveswarm.cave import generate, preset
 from caveswarm.config import Scenario
 from caveswarm.missions.plan import propellant_reach
 from caveswarm.physics.body import SphereX, gravity_mps2
-from caveswarm.physics.hop import rest_position
+from caveswarm.physics.hop_plan import rest_position
 from caveswarm.physics.mobility import MOBILITY
 from caveswarm.sim.world import build_cave
 

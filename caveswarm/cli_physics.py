@@ -50,7 +50,7 @@ def propellant_rows(body: str | float = "mars", propellant_kg: float | None = No
       3 - 0.30 - 0.10 m) with a propulsive landing; hops = floor(dv_available / dv_hop).
     """
     from caveswarm.physics import SphereX, gravity_mps2, load_propellants
-    from caveswarm.physics.hop import ballistic_min_dv
+    from caveswarm.physics.ballistics import ballistic_min_dv
     from caveswarm.physics.rocket import delta_v_mps, hover_time_s, propellant_for_hover_kg
 
     g = gravity_mps2(body)

@@ -8,8 +8,9 @@ Map-time models, each a named reading of the paper (docs/paper.md compares them 
   1.2 min of all 24 cells of the table.
 - ``eq9_literal``: eqs. 8 and 9 exactly as printed, T_h = d/30 + d/(2R) hops and
   T = (d/30) t_h1 + (d/(2R)) (t_h2 + 1) + T_h, in minutes, with the flight times t_h1 (30 m hop)
-  and t_h2 (2R hop) from the ballistic hop physics (`caveswarm.physics.hop.ballistic_min_dv`) in
-  the 3 m x 4 m tube. As printed it adds a hop count to a time; we keep that (1 min per hop).
+  and t_h2 (2R hop) from the ballistic hop physics
+  (`caveswarm.physics.ballistics.ballistic_min_dv`) in the 3 m x 4 m tube. As printed it adds
+  a hop count to a time; we keep that (1 min per hop).
 - ``simulated``: a slot filled by the world simulation (`register_model`), which runs the mission.
 
 Everything is vectorised over (resolution, length) grids.
@@ -120,11 +121,11 @@ def hops_eq8(length_m: ArrayLike, range_m: ArrayLike, link_range_m: float = 30.0
 def hop_flight_time_s(range_m: ArrayLike, setup: MissionSetup = PAPER_SETUP) -> FloatArray:
     """Flight time (s) of a level ballistic hop of `range_m` metres in the setup's tube.
 
-    Calls the hop physics, `caveswarm.physics.hop.ballistic_min_dv`, for a hop that starts and
-    ends at the same height (dz = 0) with its apex capped by the tube (`setup.max_apex_m`): the
+    Calls the hop physics, `caveswarm.physics.ballistics.ballistic_min_dv`, for a hop that starts
+    and ends at the same height (dz = 0) with its apex capped by the tube (`setup.max_apex_m`): the
     minimum-delta-v hop that fits under the ceiling.
     """
-    from caveswarm.physics.hop import ballistic_min_dv  # the hop physics owns ballistics
+    from caveswarm.physics.ballistics import ballistic_min_dv  # the hop physics owns ballistics
 
     rng = np.asarray(range_m, dtype=np.float64)
     out = ballistic_min_dv(rng, np.zeros_like(rng), setup.max_apex_m, setup.g_m_s2)

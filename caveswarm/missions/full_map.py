@@ -77,7 +77,7 @@ def propellant_reach_m(world) -> float:
     gets after the descent, in relay-spacing hops (30 m, `WorldOptions.travel_hop_m`) planned
     on the mesh, its mass falling hop by hop; a hop the planner refuses (a bend, a boulder) is
     halved, down to 1 m, as the teams do. An upper bound: mapping costs more."""
-    from caveswarm.physics.hop import skylight_descent
+    from caveswarm.physics.skylight import skylight_descent
     from caveswarm.sim.routes import resting_point
 
     cave, robot = world.cave, world.robot

@@ -39,8 +39,9 @@ from caveswarm.config import Scenario
 from caveswarm.errors import ConfigError
 from caveswarm.mapping.camera import SphereXRig
 from caveswarm.physics.body import G0_MPS2, MassBudget, SphereX, gravity_mps2
-from caveswarm.physics.hop import plan_hops_analytic, rest_position, skylight_descent
+from caveswarm.physics.hop_plan import plan_hops_analytic, rest_position
 from caveswarm.physics.mobility import get_mobility
+from caveswarm.physics.skylight import skylight_descent
 from caveswarm.radio.links import DEFAULT_RATE_BPS
 from caveswarm.radio.relays import plan_relays
 from caveswarm.sim.routes import resting_point, route

@@ -4,6 +4,7 @@ Plain functions over numpy arrays of robots (structure of arrays). Knows the `Ca
 mesh-checked hops) but nothing of the world simulation above it.
 """
 
+from caveswarm.physics.ballistics import ballistic_min_dv
 from caveswarm.physics.body import (
     G0_MPS2,
     GRAVITY_MPS2,
@@ -11,20 +12,15 @@ from caveswarm.physics.body import (
     SphereX,
     gravity_mps2,
 )
-from caveswarm.physics.hop import (
+from caveswarm.physics.hop_flight import HopNoise, HopOutcome, execute_hops
+from caveswarm.physics.hop_plan import (
     HopConfig,
-    HopNoise,
-    HopOutcome,
     HopPlan,
     Infeasible,
-    ballistic_min_dv,
-    execute_hops,
-    plan_hops,
     plan_hops_analytic,
     rest_position,
-    skylight_ascent,
-    skylight_descent,
 )
+from caveswarm.physics.hop_planner import plan_hops
 from caveswarm.physics.propellants import (
     DEFAULT_PROPELLANT,
     Propellant,
@@ -37,6 +33,7 @@ from caveswarm.physics.rocket import (
     propellant_for_delta_v_kg,
     propellant_for_hover_kg,
 )
+from caveswarm.physics.skylight import skylight_ascent, skylight_descent
 
 __all__ = [
     "DEFAULT_PROPELLANT",

@@ -4,7 +4,7 @@ The paper's discussion names "hopping, short flights and rolling". Three modes, 
 physical model with its assumptions in docs/model/physics.md ("Mobility modes"):
 
 - ``propulsive`` (the default): a ballistic hop with a braking burn that cancels the whole
-  landing speed (`physics.hop`, unchanged).
+  landing speed (`physics.hop_planner`, unchanged).
 - ``passive``: the same hop, but the braking burn only takes off what the landing speed has
   above the safe impact speed (A8: 2 m/s); a hop that lands slower needs no burn at all. The
   robot stops where it lands (A15: the impact's energy is absorbed by the shell).
@@ -30,17 +30,11 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from caveswarm.errors import ConfigError
+from caveswarm.physics.ballistics import arc_points, arc_vz_mps, min_speed_arc
 from caveswarm.physics.body import SphereX
-from caveswarm.physics.hop import (
-    HopConfig,
-    HopNoise,
-    HopOutcome,
-    HopPlan,
-    _ballistic,
-    execute_hops,
-    plan_hops,
-    rest_position,
-)
+from caveswarm.physics.hop_flight import HopNoise, HopOutcome, execute_hops
+from caveswarm.physics.hop_plan import HopConfig, HopPlan, rest_position
+from caveswarm.physics.hop_planner import plan_hops
 
 __all__ = [
     "MOBILITY",
@@ -275,8 +269,8 @@ class Mobility:
 
     def _reach_flat(self, R, dz, cap, g, k, slope, cfg):
         """Bounce and roll-out distance after the cheapest arc of range R (closed form)."""
-        vx, vz, t, _, feasible = _ballistic(R, dz, cap, g)
-        v_land = np.stack([vx, np.zeros_like(vx), vz - g * t], axis=1)
+        vx, vz, t, _, feasible = min_speed_arc(R, dz, cap, g)
+        v_land = np.stack([vx, np.zeros_like(vx), arc_vz_mps(vz, t, g)], axis=1)
         vt, vn = _impact(v_land, cfg)
         s, _, _ = bounce_flat(vt, vn, g, k, self.restitution, self.rolling_resistance, slope)
         return np.where(feasible & np.isfinite(s), s, 0.0)
@@ -312,8 +306,7 @@ class Mobility:
             raise ConfigError("execute.cave", None, "a bouncing mobility needs the cave")
         robot = robot or SphereX()
         t = plan.t_flight_s
-        aim = plan.start + plan.v0_vec * t[:, None]
-        aim[:, 2] -= 0.5 * g * t**2
+        aim = arc_points(plan.start, plan.v0_vec, t, g, 1, frac=np.ones(1))[:, 0]
         far = np.hypot(*(aim[:, :2] - plan.target[:, :2]).T)
         rolls = plan.feasible & (far > 1e-6)
         flown = replace(plan, target=np.where(rolls[:, None], aim, plan.target))
@@ -349,7 +342,7 @@ class Mobility:
 def _landing_velocity(plan: HopPlan, g: float) -> np.ndarray:
     """Velocity (K,3) (m/s) at the end of each planned arc: v0 - g t z_hat."""
     v = plan.v0_vec.copy()
-    v[:, 2] -= g * plan.t_flight_s
+    v[:, 2] = arc_vz_mps(v[:, 2], plan.t_flight_s, g)
     return v
 
 

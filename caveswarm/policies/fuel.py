@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from caveswarm.physics.hop import ballistic_min_dv
+from caveswarm.physics.ballistics import ballistic_min_dv
 from caveswarm.physics.rocket import propellant_for_delta_v_kg
 
 # Headroom the planner keeps under the roof (m): its margin and faceting allowance

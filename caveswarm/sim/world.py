@@ -25,8 +25,9 @@ from caveswarm.errors import CaveswarmError, ConfigError
 from caveswarm.mapping.camera import SphereXRig
 from caveswarm.mapping.coverage import CoverageMap
 from caveswarm.physics.body import MassBudget, SphereX, gravity_mps2
-from caveswarm.physics.hop import HopPlan, skylight_ascent, skylight_descent
+from caveswarm.physics.hop_plan import HopPlan
 from caveswarm.physics.mobility import get_mobility
+from caveswarm.physics.skylight import skylight_ascent, skylight_descent
 from caveswarm.radio.links import LosCache, make_link_model
 from caveswarm.radio.network import Transport, routes_to_base, same_graph
 from caveswarm.radio.relays import plan_relays

@@ -102,8 +102,10 @@ def hop_side_view(out_dir: Path, length_m: float = 150.0, seed: int = 7) -> list
     """Side view (station vs height) of a drop down the skylight and a sequence of hops of
     growing length along the `paper` cave, with floor and ceiling, planned by `plan_hops`."""
     from caveswarm.cave import generate, preset
+    from caveswarm.physics.ballistics import arc_points
     from caveswarm.physics.body import gravity_mps2
-    from caveswarm.physics.hop import arc_points, plan_hops, rest_position
+    from caveswarm.physics.hop_plan import rest_position
+    from caveswarm.physics.hop_planner import plan_hops
 
     cave = generate(preset("paper", length_m=length_m), seed=seed)
     g = gravity_mps2(cave.spec.body)

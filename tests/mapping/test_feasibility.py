@@ -67,7 +67,7 @@ def test_eq9_literal_hand_cell() -> None:
 
 
 def test_eq9_literal_hop_times_come_from_the_hop_physics(monkeypatch: pytest.MonkeyPatch) -> None:
-    import caveswarm.physics.hop as hop
+    import caveswarm.physics.ballistics as hop
 
     calls = []
 

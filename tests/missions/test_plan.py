@@ -12,8 +12,9 @@ import pytest
 
 from caveswarm.config import Scenario
 from caveswarm.missions.plan import feasibility, propellant_reach, smallest_team
-from caveswarm.physics.hop import plan_hops_analytic, skylight_descent
+from caveswarm.physics.hop_plan import plan_hops_analytic
 from caveswarm.physics.mobility import MOBILITY
+from caveswarm.physics.skylight import skylight_descent
 from caveswarm.sim.world import build_cave
 
 SMALL = {"cave.length_m": 60.0, "mission.resolution_mm2_per_px": 30.0, "team.n_robots": 4,

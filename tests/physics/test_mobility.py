@@ -16,7 +16,9 @@ from caveswarm.config import Scenario, TeamSection
 from caveswarm.errors import ConfigError
 from caveswarm.missions import run_mission
 from caveswarm.physics.body import SphereX
-from caveswarm.physics.hop import HopConfig, execute_hops, plan_hops, rest_position
+from caveswarm.physics.hop_flight import execute_hops
+from caveswarm.physics.hop_plan import HopConfig, rest_position
+from caveswarm.physics.hop_planner import plan_hops
 from caveswarm.physics.mobility import (
     MOBILITY,
     ROLLING_RESISTANCE,

@@ -8,7 +8,7 @@ import pytest
 from caveswarm.cave import generate
 from caveswarm.cave.spec import preset
 from caveswarm.physics.body import SphereX, gravity_mps2
-from caveswarm.physics.hop import plan_hops
+from caveswarm.physics.hop_planner import plan_hops
 from caveswarm.sim.routes import resting_point, route
 
 R = 0.15

@@ -124,7 +124,7 @@ def test_memoised_hop_plans_equal_fresh_plans(monkeypatch):
     from dataclasses import fields
 
     import caveswarm.sim.world as world_mod
-    from caveswarm.physics.hop import plan_hops
+    from caveswarm.physics.hop_planner import plan_hops
 
     monkeypatch.setattr(world_mod, "_PLAN_MEMO", 5)
     w = World(scenario())
@@ -147,7 +147,7 @@ def test_hops_planned_ahead_join_the_next_batch_and_change_no_plan(monkeypatch):
     from dataclasses import fields
 
     import caveswarm.physics.mobility as mobility_mod  # the world plans through its mobility
-    from caveswarm.physics.hop import plan_hops
+    from caveswarm.physics.hop_planner import plan_hops
 
     calls = []
     monkeypatch.setattr(mobility_mod, "plan_hops", lambda *a, **k: calls.append(len(a[1])) or

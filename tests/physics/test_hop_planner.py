@@ -1,3 +1,5 @@
+"""The mesh-checked planner (`physics.hop_planner`): refusal reasons, arcs that stay free."""
+
 from dataclasses import fields
 
 import numpy as np
@@ -5,136 +7,18 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from caveswarm.errors import ConfigError
-from caveswarm.physics import SphereX
-from caveswarm.physics.hop import (
+from caveswarm.physics.ballistics import arc_points
+from caveswarm.physics.hop_plan import (
     HopConfig,
     HopPlan,
     Infeasible,
-    arc_points,
-    ballistic_min_dv,
-    execute_hops,
-    plan_hops,
     plan_hops_analytic,
     rest_position,
-    skylight_ascent,
-    skylight_descent,
 )
-from caveswarm.physics.rocket import propellant_for_delta_v_kg
+from caveswarm.physics.hop_planner import plan_hops
 
 G_MARS = 3.711
 R_ROBOT = 0.15
-
-
-# ------------------------------------------------------------------ analytic core
-
-
-def test_flat_ground_range_equation_and_time_of_flight():
-    R = np.array([1.0, 5.0, 30.0, 100.0])
-    out = ballistic_min_dv(R, 0.0, np.inf, G_MARS)
-    # Minimum-speed hop on level ground: 45 degrees, R = v^2 / g, T = 2 v sin(45) / g.
-    assert np.allclose(out["angle_rad"], np.pi / 4)
-    assert np.allclose(out["v0"], np.sqrt(G_MARS * R))
-    assert np.allclose(out["t_flight_s"], 2 * out["v0"] * np.sin(np.pi / 4) / G_MARS)
-    assert np.allclose(out["apex_m"], R / 4)
-    assert np.allclose(out["dv_launch"], out["v0"])
-
-
-def test_ceiling_limited_flat_hop_closed_form():
-    # Apex capped at h: T = 2 sqrt(2 h / g), vx = R / T, range equation R = v^2 sin(2a) / g.
-    R, h = 30.0, 2.6
-    out = ballistic_min_dv(R, 0.0, h, G_MARS)
-    T = 2 * np.sqrt(2 * h / G_MARS)
-    assert out["t_flight_s"] == pytest.approx(T)
-    assert out["apex_m"] == pytest.approx(h)
-    v, a = out["v0"], out["angle_rad"]
-    assert v**2 * np.sin(2 * a) / G_MARS == pytest.approx(R)
-    assert v == pytest.approx(np.hypot(R / T, np.sqrt(2 * G_MARS * h)))
-
-
-def test_infeasible_when_target_above_cap():
-    out = ballistic_min_dv(10.0, 2.0, 1.5, G_MARS)
-    assert np.isnan(out["v0"]) and np.isnan(out["t_flight_s"])
-
-
-@settings(max_examples=200, deadline=None)
-@given(
-    R=st.floats(0.0, 60.0),
-    dz=st.floats(-10.0, 10.0),
-    cap=st.one_of(st.floats(0.05, 20.0), st.just(np.inf)),
-    g=st.sampled_from([1.62, 3.711, 9.80665]),
-)
-def test_arc_hits_target_under_cap_and_is_minimal(R, dz, cap, g):
-    out = ballistic_min_dv(R, dz, cap, g)
-    if cap < max(dz, 0.0) - 1e-9 or (R > 0 and cap <= 0 and dz == 0):
-        assert np.isnan(out["v0"])
-        return
-    if R < 1e-6 and abs(dz) < 1e-6:
-        return
-    v, a, T = float(out["v0"]), float(out["angle_rad"]), float(out["t_flight_s"])
-    vx, vz = v * np.cos(a), v * np.sin(a)
-    assert vx * T == pytest.approx(R, abs=1e-6)
-    assert vz * T - 0.5 * g * T**2 == pytest.approx(dz, abs=1e-6)
-    assert vz - g * T <= 1e-9  # lands descending (or at the apex)
-    assert float(out["apex_m"]) <= cap + 1e-9
-    assert float(out["apex_m"]) == pytest.approx(max(vz, 0) ** 2 / (2 * g), abs=1e-9)
-    # Brute force over launch angles: no admissible arc is slower.
-    if R > 0.01:
-        th = np.linspace(1e-4, np.pi / 2 - 1e-4, 20001)
-        denom = 2 * np.cos(th) ** 2 * (R * np.tan(th) - dz)
-        ok = denom > 0
-        v2 = np.where(ok, g * R**2 / np.where(ok, denom, 1), np.inf)
-        vzs = np.sqrt(v2) * np.sin(th)
-        tland = R / (np.sqrt(v2) * np.cos(th))
-        adm = ok & (vzs**2 / (2 * g) <= cap) & (vzs - g * tland <= 0)
-        if adm.any():
-            assert v <= np.sqrt(v2[adm].min()) * (1 + 1e-6) + 1e-9
-
-
-# ------------------------------------------------------------------ costs
-
-
-def test_propellant_is_rocket_equation_and_mass_never_below_dry():
-    robot = SphereX()
-    K = 64
-    rng = np.random.default_rng(3)
-    pos = np.column_stack([np.zeros(K), np.zeros(K), np.full(K, R_ROBOT)])
-    fuel = np.full(K, robot.propellant_kg)
-    alive = np.ones(K, dtype=bool)
-    for _ in range(200):
-        step = rng.uniform(2.0, 30.0, K)
-        tgt = pos + np.column_stack([step, np.zeros(K), np.zeros(K)])
-        p = plan_hops_analytic(pos, tgt, G_MARS, fuel_kg=fuel, robot=robot, ceiling_z=3.0)
-        ok = p.feasible & alive
-        m0 = robot.dry_mass_kg + fuel
-        expect = propellant_for_delta_v_kg(robot.isp_s, m0, p.dv_total_mps)
-        assert np.allclose(p.propellant_kg[ok], expect[ok])
-        assert np.all(p.reason[alive & ~p.feasible] == Infeasible.NOT_ENOUGH_PROPELLANT)
-        fuel = np.where(ok, fuel - p.propellant_kg, fuel)
-        pos = np.where(ok[:, None], tgt, pos)
-        alive &= p.feasible
-        assert np.all(fuel >= 0.0)
-        assert np.all(robot.dry_mass_kg + fuel >= robot.dry_mass_kg)
-    assert not alive.any()  # everyone ran dry eventually, and was refused, not overdrawn
-
-
-def test_landing_modes():
-    start = np.array([[0.0, 0.0, R_ROBOT]])
-    tgt = np.array([[20.0, 0.0, R_ROBOT - 2.0]])  # downhill: lands faster than launched
-    soft = plan_hops_analytic(start, tgt, G_MARS, ceiling_z=3.0)
-    v0, vl = soft.v0_mps[0], soft.landing_speed_mps[0]
-    assert vl == pytest.approx(np.sqrt(v0**2 + 2 * G_MARS * 2.0))  # energy conservation
-    assert soft.dv_brake_mps[0] == pytest.approx(vl)
-    assert soft.dv_total_mps[0] == pytest.approx(v0 + vl)
-    assert not soft.hard_landing[0]
-    passive = plan_hops_analytic(
-        start, tgt, G_MARS, ceiling_z=3.0, config=HopConfig(landing="passive")
-    )
-    assert passive.dv_brake_mps[0] == 0.0 and passive.hard_landing[0]
-    gentle = HopConfig(landing="passive", max_safe_impact_mps=50.0)
-    assert not plan_hops_analytic(start, tgt, G_MARS, ceiling_z=3.0, config=gentle).hard_landing[0]
-    with pytest.raises(ConfigError):
-        HopConfig(landing="bounce")
 
 
 # ------------------------------------------------------------------ mesh-checked reasons
@@ -313,7 +197,7 @@ def _check_arcs_stay_free(which, seed, max_hop):
 def test_hops_are_planned_one_by_one(monkeypatch):
     """A hop's plan does not depend on the batch around it (the World's memo and the
     planner's blocks rely on it): a batch planned whole, in blocks and one at a time agree."""
-    import caveswarm.physics.hop as hop
+    import caveswarm.physics.hop_planner as hop
 
     cave = _cave(1)
     rng = np.random.default_rng(3)
@@ -329,73 +213,7 @@ def test_hops_are_planned_one_by_one(monkeypatch):
     single = [plan_hops(cave, a[i : i + 1], b[i : i + 1]) for i in range(K)]
     for f in ("reason", "v0_vec", "t_flight_s", "propellant_kg", "apex_m"):
         np.testing.assert_array_equal(getattr(blocks, f), getattr(whole, f))
-        np.testing.assert_array_equal(np.concatenate([getattr(p, f) for p in single]),
-                                      getattr(whole, f))
+        np.testing.assert_array_equal(
+            np.concatenate([getattr(p, f) for p in single]), getattr(whole, f)
+        )
     assert whole.feasible.any() and not whole.feasible.all()  # both kinds of row are covered
-
-
-# ------------------------------------------------------------------ execution noise
-
-
-def _plan_some():
-    K = 200
-    rng = np.random.default_rng(1)
-    start = np.column_stack([np.zeros(K), np.zeros(K), np.full(K, R_ROBOT)])
-    tgt = start + np.column_stack([rng.uniform(5, 30, K), rng.uniform(-1, 1, K), np.zeros(K)])
-    return plan_hops_analytic(start, tgt, G_MARS, ceiling_z=3.0)
-
-
-def test_seeded_noise_is_reproducible():
-    p = _plan_some()
-    a = execute_hops(p, np.random.default_rng(42), G_MARS)
-    b = execute_hops(p, np.random.default_rng(42), G_MARS)
-    c = execute_hops(p, np.random.default_rng(43), G_MARS)
-    assert np.array_equal(a.landing, b.landing)
-    assert np.array_equal(a.propellant_kg, b.propellant_kg)
-    assert not np.array_equal(a.landing, c.landing)
-    assert np.all(a.miss_m > 0)
-
-
-def test_mid_course_correction_reduces_miss_at_a_cost():
-    p = _plan_some()
-    plain = execute_hops(p, np.random.default_rng(5), G_MARS)
-    mcc = execute_hops(p, np.random.default_rng(5), G_MARS, mid_course=True)
-    assert np.median(mcc.miss_m) < 0.5 * np.median(plain.miss_m)
-    assert np.all(mcc.dv_mcc_mps > 0) and np.all(plain.dv_mcc_mps == 0)
-    assert np.mean(mcc.dv_total_mps) > np.mean(plain.dv_total_mps) - 1e-9
-
-
-def test_noise_free_execution_lands_on_target():
-    from caveswarm.physics.hop import HopNoise
-
-    p = _plan_some()
-    zero = HopNoise(speed_frac=0.0, pointing_rad=0.0, mcc_frac=0.0, mcc_floor_mps=0.0)
-    out = execute_hops(p, np.random.default_rng(0), G_MARS, noise=zero)
-    assert np.allclose(out.miss_m, 0.0, atol=1e-9)
-    assert np.allclose(out.t_flight_s, p.t_flight_s)
-    assert np.allclose(out.propellant_kg, p.propellant_kg)
-
-
-# ------------------------------------------------------------------ skylight
-
-
-def test_skylight_costs():
-    H = 20.0
-    hover = skylight_descent(H, G_MARS, mode="hover", speed_mps=2.0)
-    assert float(hover["t_s"]) == pytest.approx(10.0)
-    assert float(hover["dv_mps"]) == pytest.approx(G_MARS * 10.0)
-    drop = skylight_descent(H, G_MARS)
-    assert float(drop["dv_mps"]) > np.sqrt(2 * G_MARS * H)  # braking at finite thrust
-    assert float(drop["dv_mps"]) < float(hover["dv_mps"])
-    big = SphereX(thrust_n=1e6)
-    assert float(skylight_descent(H, G_MARS, robot=big)["dv_mps"]) == pytest.approx(
-        np.sqrt(2 * G_MARS * H), rel=1e-3
-    )
-    up = skylight_ascent(H, G_MARS)
-    assert float(up["dv_mps"]) > np.sqrt(2 * G_MARS * H) and bool(up["feasible"])
-    assert float(skylight_ascent(H, G_MARS, robot=big)["dv_mps"]) == pytest.approx(
-        np.sqrt(2 * G_MARS * H), rel=1e-3
-    )
-    weak = SphereX(thrust_n=20.0)  # thrust below weight on Earth (3 kg * 9.81 = 29 N)
-    assert not bool(skylight_ascent(H, 9.80665, robot=weak)["feasible"])
-    assert not bool(skylight_descent(500.0, G_MARS, fuel_kg=0.01)["feasible"])
