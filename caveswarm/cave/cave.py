@@ -187,7 +187,7 @@ class Cave:
         """True where points lie in the free space (N,): the first surface hit along a ray is
         seen from inside (outward normals face along the ray)."""
         pts = np.asarray(points, np.float64).reshape(-1, 3)
-        _, face = self.rays.first_hit(pts, _rows(_UP, len(pts)))
+        _, face = self.rays.first_hit(pts, np.tile(_UP, (len(pts), 1)))
         return self._seen_from_inside(face)
 
     def _seen_from_inside(self, face: np.ndarray) -> np.ndarray:
@@ -275,10 +275,9 @@ class Cave:
         spts, pid, _, _ = self._samples
         station_m, tangent, normal = self._sample_frames
         k = self._nearest_sample(pts[:, :2])
-        # (take: a row gather several times cheaper than fancy indexing for few rows)
-        rel = pts - spts.take(k, axis=0)
-        station = station_m[k] + np.einsum("ij,ij->i", rel, tangent.take(k, axis=0))
-        offset = np.einsum("ij,ij->i", rel, normal.take(k, axis=0))
+        rel = pts - spts[k]
+        station = station_m[k] + np.einsum("ij,ij->i", rel, tangent[k])
+        offset = np.einsum("ij,ij->i", rel, normal[k])
         return station, offset, pid[k]
 
     def _vertical(self, xy: np.ndarray, sign: float) -> np.ndarray:
@@ -362,8 +361,7 @@ class Cave:
         x = np.interp(s, p.station_m, floor_x)
         y = np.interp(s, p.station_m, floor_y)
         i = np.minimum(np.searchsorted(p.station_m, s), len(p.station_m) - 1)
-        # = np.stack([x, y], axis=1), minus its dispatch cost.
-        xy = np.concatenate([x[:, None], y[:, None]], axis=1) + off[:, None] * p.normal[i, :2]
+        xy = np.stack([x, y], axis=1) + off[:, None] * p.normal[i, :2]
         return np.concatenate([xy, self.floor_z(xy)[:, None]], axis=1)
 
     @cached_property
@@ -470,11 +468,6 @@ def load_cave(path: str | os.PathLike, ray_backend: str = "auto") -> Cave:
     cave.base0 = np.asarray(meta["base0"], np.float64)
     cave.base1 = np.asarray(meta["base1"], np.float64)
     return cave
-
-
-def _rows(v: np.ndarray, n: int) -> np.ndarray:
-    """The vector v repeated as n rows (n, len(v)): cheaper than np.broadcast_to for small n."""
-    return np.repeat(v[None, :], n, axis=0)
 
 
 @njit(cache=True, nogil=True)

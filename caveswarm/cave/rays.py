@@ -154,7 +154,7 @@ class RayCaster:
     def _occluded_trimesh(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """`occluded` by trimesh's intersector (the slow fallback), the same rays."""
         d = b - a
-        length = np.sqrt(np.add.reduce(d * d, axis=1))
+        length = np.linalg.norm(d, axis=1)
         out = np.zeros(len(a), dtype=bool)
         live = np.flatnonzero(length > 2.0 * EPS_M)
         if live.size:

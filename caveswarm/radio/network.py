@@ -193,8 +193,7 @@ def _checked_pairs(links: Links) -> np.ndarray:
     pairs = np.asarray(links.pairs, np.int64)
     if pairs.ndim != 2 or pairs.shape[1] != 2:
         raise ConfigError("radio.links.pairs", pairs.shape, "must have shape (M, 2)")
-    if pairs.size and (int(np.minimum.reduce(pairs, axis=None)) < 0
-                       or int(np.maximum.reduce(pairs, axis=None)) >= links.n_nodes):  # fmt: skip
+    if pairs.size and (int(pairs.min()) < 0 or int(pairs.max()) >= links.n_nodes):
         raise ConfigError("radio.links.pairs", "out of range",
                           f"node indices in [0, {links.n_nodes})")  # fmt: skip
     return pairs
@@ -422,7 +421,7 @@ class Transport:
 
     @property
     def buffered_bytes(self) -> int:
-        return int(np.add.reduce(self._chunks[BYTES]))
+        return int(self._chunks[BYTES].sum())
 
     def ledger(self) -> dict[str, object]:
         """Totals in bytes: generated, delivered, buffered, dropped by reason."""
@@ -503,29 +502,29 @@ class Transport:
         src, nb, dst_a = _int64_rows(src, nb, self.base if dst is None else dst)
         k = src.size
         for name, v in (("src", src), ("dst", dst_a)):
-            if k and (int(np.minimum.reduce(v)) < 0 or int(np.maximum.reduce(v)) >= self.n_nodes):
+            if k and (int(v.min()) < 0 or int(v.max()) >= self.n_nodes):
                 raise ConfigError(
                     f"radio.{name}", v.tolist(), f"node indices in [0, {self.n_nodes})"
                 )
         ids = self._next_id + np.arange(k, dtype=np.int64)
         self._next_id += k
-        self.generated_bytes += int(np.add.reduce(nb))
+        self.generated_bytes += int(nb.sum())
         ok = self.alive[src]
-        self.dropped_bytes["node_failed"] += int(np.add.reduce(nb, where=~ok))
+        self.dropped_bytes["node_failed"] += int(nb[~ok].sum())
         # a message to a node already failed can never arrive
         dead_dst = ok & ~self.alive[dst_a]
-        self.dropped_bytes["destination_failed"] += int(np.add.reduce(nb, where=dead_dst))
+        self.dropped_bytes["destination_failed"] += int(nb[dead_dst].sum())
         ok &= ~dead_dst
         fits = self._fits(src, np.where(ok, nb, 0))
         full = ok & ~fits
-        self.dropped_bytes["buffer_full"] += int(np.add.reduce(nb, where=full))
+        self.dropped_bytes["buffer_full"] += int(nb[full].sum())
         ok &= fits
         ids = np.where(ok, ids, -1)
         # delivered on the spot (a message to itself); zero-byte messages carry nothing
         here = ok & (src == dst_a)
         live = ok & ~here & (nb > 0)
         if np.count_nonzero(here):
-            self.delivered_bytes += int(np.add.reduce(nb, where=here))
+            self.delivered_bytes += int(nb[here].sum())
             who = np.array([ids[here], src[here], dst_a[here]])
             self._log_delivered(who, nb[here], float(t_s), float(t_s))
         if np.count_nonzero(live):
@@ -578,7 +577,7 @@ class Transport:
                 "through failed nodes",
                 "build links with alive=transport.alive after a failure",
             )
-        if self._chunks.shape[1] == 0 or dt_s == 0 or int(np.maximum.reduce(depth)) <= 0:
+        if self._chunks.shape[1] == 0 or dt_s == 0 or int(depth.max()) <= 0:
             return
         self._chunks, self._created, who, n_bytes, created = interval(
             self._chunks, self._created, depth, routes.next_hop, _checked_pairs(links),
@@ -586,7 +585,7 @@ class Transport:
         )  # fmt: skip
         if n_bytes.size:
             self._log_delivered(who, n_bytes, created, float(t_s + dt_s))
-            self.delivered_bytes += int(np.add.reduce(n_bytes))
+            self.delivered_bytes += int(n_bytes.sum())
 
 
 def _int64_rows(*values: object) -> np.ndarray:
