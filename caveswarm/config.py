@@ -3,7 +3,10 @@
 A scenario names the cave (a preset with overrides, or a saved cave file), the team, the radio,
 the cameras, the mission goal, the faults and the seed. Validation happens here, at the
 boundary: any bad value raises `ConfigError` naming its dotted path (``team.n_robots``), the
-value and what is allowed, and nothing below has to check again.
+value and what is allowed. What depends on more than the scenario is checked where it is
+known: the World checks the team size against the cave (``n_robots = "auto"`` is resolved
+there), the free-form ``team.robot`` fields when it builds the robot (`SphereX`), and the
+lower layers check their own arguments, since they are also called without a scenario.
 """
 
 from __future__ import annotations

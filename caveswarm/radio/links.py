@@ -2,8 +2,10 @@
 
 A link model is a function ``model(positions_m (N, 3), cave) -> Links``. ``cave`` is anything
 with ``occluded(a (M, 3), b (M, 3)) -> bool (M,)`` (a `caveswarm.cave.Cave`, or a test double).
-Candidate pairs always come from ``scipy.spatial.cKDTree.query_pairs`` within the model's maximum
-range, then one batched occlusion query decides line of sight: there is no all-pairs loop.
+Candidate pairs are those within the model's maximum range: for a team (up to
+`_BRUTE_FORCE_NODES` nodes) a compiled test of every pair, for larger graphs
+``scipy.spatial.cKDTree.query_pairs`` (both give the same pairs, sorted by (i, j)); then one
+batched occlusion query decides line of sight for all of them.
 
 Two models are provided:
 
@@ -170,10 +172,8 @@ def _split(keys: np.ndarray, n: int) -> np.ndarray:
 
 
 def _distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """|b - a| per row: exactly what np.linalg.norm(b - a, axis=1) computes, without its
-    dispatch overhead."""
-    d = b - a
-    return np.sqrt(np.add.reduce(d * d, axis=1))
+    """|b - a| per row (m)."""
+    return np.linalg.norm(b - a, axis=1)
 
 
 def _measure(
