@@ -74,3 +74,45 @@ def test_arc_hits_target_under_cap_and_is_minimal(R, dz, cap, g):
         adm = ok & (vzs**2 / (2 * g) <= cap) & (vzs - g * tland <= 0)
         if adm.any():
             assert v <= np.sqrt(v2[adm].min()) * (1 + 1e-6) + 1e-9
+
+
+# ------------------------------------------------------------------ scalar formulas
+
+
+def test_scalar_formulas_agree_with_each_other_and_compiled():
+    from caveswarm.physics import ballistics as b
+
+    rng = np.random.default_rng(2)
+    vz = rng.uniform(0.5, 8.0, 500)
+    dz = rng.uniform(-3.0, 1.0, 500)
+    t = b.flight_time_s(vz, dz, G_MARS)
+    # The arc is at dz when it lands, descending (or at its apex).
+    np.testing.assert_allclose(b.arc_z_m(0.0, vz, t, G_MARS), np.where(
+        vz**2 >= 2 * G_MARS * dz, dz, vz**2 / (2 * G_MARS)), atol=1e-12)  # fmt: skip
+    assert np.all(b.arc_vz_mps(vz, t, G_MARS) <= 1e-12)
+    # Fixed-time aim: launched at aim_vz, the arc is dz higher exactly T later.
+    T = rng.uniform(0.2, 5.0, 500)
+    np.testing.assert_allclose(b.arc_z_m(1.0, b.aim_vz_mps(dz, T, G_MARS), T, G_MARS), 1.0 + dz)
+    # The kernels' compiled copies compute the same bits.
+    for i in range(0, 500, 37):
+        args = (float(vz[i]), float(dz[i]), G_MARS)
+        assert b.flight_time_s_nb(*args) == b.flight_time_s(*args)
+        assert b.arc_z_m_nb(0.3, float(vz[i]), float(t[i]), G_MARS) == b.arc_z_m(
+            0.3, float(vz[i]), float(t[i]), G_MARS)  # fmt: skip
+        assert b.arc_vz_mps_nb(float(vz[i]), float(t[i]), G_MARS) == b.arc_vz_mps(
+            float(vz[i]), float(t[i]), G_MARS)  # fmt: skip
+        assert b.aim_vz_mps_nb(float(dz[i]), float(T[i]), G_MARS) == b.aim_vz_mps(
+            float(dz[i]), float(T[i]), G_MARS)  # fmt: skip
+
+
+def test_arc_points_follow_the_parabola():
+    from caveswarm.physics.ballistics import arc_points
+
+    start = np.array([[1.0, 2.0, 0.15], [0.0, 0.0, 0.15]])
+    v0 = np.array([[3.0, 0.0, 4.0], [0.0, -2.0, 2.0]])
+    T = np.array([2.0, 1.0])
+    p = arc_points(start, v0, T, G_MARS, 5)
+    tau = T[:, None] * np.linspace(0, 1, 5)
+    want = start[:, None] + v0[:, None] * tau[..., None]
+    want[..., 2] -= 0.5 * G_MARS * tau**2
+    np.testing.assert_allclose(p, want, atol=1e-12)
