@@ -99,3 +99,141 @@ def test_grown_and_compact_tables():
     np.testing.assert_array_equal(out[waves.ID] * n_nodes + out[waves.HOLDER], u)
     np.testing.assert_array_equal(out[waves.BYTES], np.bincount(inv, c[waves.BYTES][live]))
     np.testing.assert_array_equal(out_cr, out[waves.ID] * 1.5)
+
+
+# ------------------------------------------------------------------ one interval of the waves
+
+
+def _interval_reference(chunks, created, depth, parent, pairs, goodput, dt_s, capacity, base):
+    """`waves.interval` in plain Python, from the rules in the waves module's docstring: a list
+    of chunks [id, src, dst, holder, bytes, created], moved wave by wave."""
+    budget = [0] * len(parent)
+    for (a, b), gp in zip(pairs.tolist(), goodput.tolist(), strict=True):
+        cap = int(np.floor(gp * (dt_s / 8.0)))
+        if parent[a] == b:
+            budget[a] = cap
+        if parent[b] == a:
+            budget[b] = cap
+    tab = [[*map(int, chunks[:, k]), float(created[k])] for k in range(chunks.shape[1])]
+    free = [int(c) for c in capacity]
+    for ch in tab:
+        free[ch[3]] -= ch[4]
+    delivered = []
+
+    def up(v, k):
+        for _ in range(k):
+            v = parent[v] if parent[v] >= 0 else v
+        return v
+
+    def on_route(h, d):
+        return depth[d] > depth[h] >= 0 and up(d, depth[d] - depth[h]) == h
+
+    def fill(items, cap_of):  # items: (group, bytes) in order; what fits of each
+        out, ahead, last = [], 0, None
+        for grp, nb in items:
+            ahead = 0 if grp != last else ahead
+            out.append(min(max(cap_of[grp] - ahead, 0), nb))
+            ahead, last = ahead + nb, grp
+        return out
+
+    def wave(rows, nxt, link, from_link):
+        order = sorted(range(len(rows)), key=lambda q: (link[q], tab[rows[q]][5], tab[rows[q]][0]))
+        rows, nxt, link = ([x[q] for q in order] for x in (rows, nxt, link))
+        b = [tab[r][4] for r in rows]
+        final = [nxt[q] == tab[r][2] for q, r in enumerate(rows)]
+        send = fill(list(zip(link, b, strict=True)), budget)
+        into = [not final[q] and send[q] > 0 for q in range(len(rows))]
+        want = [0] * len(free)
+        for q in range(len(rows)):
+            want[nxt[q]] += send[q] if into[q] else 0
+        if any(w > f for w, f in zip(want, free, strict=True)):
+            sub = [q for q in range(len(rows)) if into[q]]
+            sub.sort(key=lambda q: (nxt[q], tab[rows[q]][5], tab[rows[q]][0]))
+            for q, s in zip(sub, fill([(nxt[q], send[q]) for q in sub], free), strict=True):
+                send[q] = s
+        arrived = []
+        for q, r in enumerate(rows):
+            s = send[q]
+            if s <= 0:
+                continue
+            budget[link[q]] -= s
+            free[link[q] if from_link else tab[r][3]] += s
+            if final[q]:
+                delivered.append((tab[r][0], tab[r][1], tab[r][2], s, tab[r][5]))
+                tab[r][4] -= s
+                continue
+            free[nxt[q]] -= s
+            if s == b[q]:
+                tab[r][3] = nxt[q]
+                arrived.append(r)
+        for q, r in enumerate(rows):
+            s = send[q]
+            if s <= 0 or final[q] or s == b[q]:
+                continue
+            tab[r][4] -= s
+            tab.append([tab[r][0], tab[r][1], tab[r][2], nxt[q], s, tab[r][5]])
+            arrived.append(len(tab) - 1)
+        return arrived
+
+    downlink = any(ch[2] != base for ch in tab)
+    rows = [k for k, ch in enumerate(tab) if ch[2] != base] if downlink else []
+    while rows:
+        rows = [r for r in rows if on_route(tab[r][3], tab[r][2])]
+        nxt = [up(tab[r][2], depth[tab[r][2]] - depth[tab[r][3]] - 1) for r in rows]
+        rows = wave(rows, nxt, nxt, False)
+    rows = list(range(len(tab)))
+    while rows:
+        keep = []
+        for r in rows:
+            h, d = tab[r][3], tab[r][2]
+            ok = budget[h] > 0
+            if downlink and d != base:
+                ok = ok and depth[d] >= 0 and not on_route(h, d)
+            if ok:
+                keep.append(r)
+        rows = wave(keep, [parent[tab[r][3]] for r in keep], [tab[r][3] for r in keep], True)
+    live = [ch for ch in tab if ch[4] > 0]
+    keys = [ch[0] * len(parent) + ch[3] for ch in live]
+    if len(live) >= 2 and len(set(keys)) < len(keys):  # merge one message's chunks at a node
+        merged = {}
+        for k in sorted(range(len(live)), key=lambda q: keys[q]):
+            if keys[k] in merged:
+                merged[keys[k]][4] += live[k][4]
+            else:
+                merged[keys[k]] = list(live[k])
+        live = list(merged.values())
+    return live, delivered
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_interval_matches_the_reference(seed):
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(4, 12))
+    parent = np.full(n, -1, np.int64)
+    depth = np.full(n, -1, np.int64)
+    depth[0] = 0
+    for v in range(1, n):  # a random tree on the reachable nodes, some nodes off it
+        if rng.random() < 0.85:
+            parent[v] = rng.choice(np.flatnonzero(depth >= 0))
+            depth[v] = depth[parent[v]] + 1
+    tree = [(v, int(parent[v])) for v in range(n) if parent[v] >= 0]
+    extra = [(int(a), int(b)) for a, b in rng.integers(0, n, (3, 2)) if a != b]
+    pairs = np.array(tree + extra, np.int64).reshape(-1, 2)
+    goodput = rng.uniform(0.0, 4000.0, len(pairs))
+    K = int(rng.integers(0, 30))
+    chunks = np.zeros((5, K), np.int64)
+    chunks[waves.ID] = rng.integers(0, 12, K)
+    chunks[waves.SRC] = rng.integers(0, n, K)
+    chunks[waves.DST] = np.where(rng.random(K) < 0.7, 0, rng.integers(0, n, K))
+    chunks[waves.HOLDER] = rng.integers(0, n, K)
+    chunks[waves.BYTES] = rng.integers(1, 400, K)
+    created = rng.integers(0, 8, K).astype(float)
+    held = np.bincount(chunks[waves.HOLDER], chunks[waves.BYTES], minlength=n).astype(np.int64)
+    capacity = held + rng.integers(0, 600, n)
+    args = (chunks, created, depth, parent, pairs, goodput, 1.0, capacity, 0)
+    c, cr, rec, rec_b, rec_t = waves.interval(*args)
+    live, delivered = _interval_reference(*args)
+    got = [[*map(int, c[:, k]), float(cr[k])] for k in range(c.shape[1])]
+    assert got == live
+    log = [(*map(int, rec[:, k]), int(rec_b[k]), float(rec_t[k])) for k in range(rec.shape[1])]
+    assert log == [tuple(d) for d in delivered]
