@@ -32,7 +32,8 @@ of 4096 pairs keep the temporaries in cache):
    visible if any is clear;
 7. best value per face over robots and images (sort by face, then value); the map only improves.
 
-Checked against a per-pixel ray cast (`reference_coverage`) in tests/mapping (slow test).
+Checked against a per-pixel ray cast (`coverage_reference.reference_coverage`) in tests/mapping
+(slow test). The value of a point or face in an image is `image_values.ImageValues`.
 """
 
 from __future__ import annotations
@@ -47,7 +48,14 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
 from caveswarm.errors import ConfigError
-from caveswarm.mapping.camera import CameraModel, SphereXRig, ViewSet, rotation_world_to_camera
+from caveswarm.mapping.camera import CameraModel, SphereXRig, ViewSet
+from caveswarm.mapping.image_values import (
+    FRAME_INSET,
+    ImageValues,
+    ViewFrames,
+    frustum_candidates,
+    unyaw,
+)
 
 if TYPE_CHECKING:
     from caveswarm.cave import Cave
@@ -60,16 +68,12 @@ CRITERIA = ("range", "footprint")
 _SHORTEN_M = 3e-3
 # Inset of the three extra occlusion targets, as a fraction of the way from centroid to vertex.
 _INSET = 0.75
-# Where the frame and range samples sit, as a fraction of the way from centroid to vertex.
-_FRAME_INSET = 0.95
 # Pairs per block in `capture`.
 _BLOCK = 4096
 # Faces with a circumradius above this (m) are handled outside the KD-tree.
 _BIG_FACE_M = 1.0
 # A face must cover at least this many pixels' solid angle in the image to be seen.
 _MIN_PIXELS = 0.2
-# Numerical slack (normalised image coordinates) on the frame edges.
-_FRAME_TOL = 1e-9
 # The longest edge a face may have, as a fraction of the camera range at the map's coarsest
 # resolution: a face is the map's unit, credited whole from its best part, so coarser faces make
 # a map that is not one (docs/model/mapping.md, "Mesh resolution", for how it was chosen).
@@ -89,25 +93,6 @@ class CaptureResult:
     n_pairs: int
     improved: NDArray[np.int64]
     data_bytes: FloatArray
-
-
-@dataclass(frozen=True)
-class _ViewFrames:
-    """The images of a `ViewSet` in the robot frame (yaw removed), shared by all robots.
-
-    r_t (K, 3, 3): transposed world-to-camera rotations (row vectors times r_t[k] are in camera
-    k's frame); planes (4, 3, K): inward normals of each frustum's four side planes.
-    """
-
-    r_t: FloatArray
-    planes: FloatArray
-
-    @staticmethod
-    def of(vs: ViewSet, cam: CameraModel) -> _ViewFrames:
-        """The frames of the images of `vs` taken with camera `cam`."""
-        r_views = rotation_world_to_camera(vs.heading_rad, vs.elevation_rad)  # (K, 3, 3)
-        planes = np.einsum("kji,qj->qik", r_views, _side_planes_cam(cam))  # R^T n
-        return _ViewFrames(np.ascontiguousarray(r_views.transpose(0, 2, 1)), planes)
 
 
 class CoverageMap:
@@ -155,7 +140,10 @@ class CoverageMap:
         self.t_s: FloatArray = np.full(n, np.nan)
         self.robot: NDArray[np.int64] = np.full(n, -1, dtype=np.int64)
         self._wall: tuple[FloatArray, FloatArray, NDArray[np.int64], FloatArray] | None = None
-        self._panorama: tuple[SphereXRig, ViewSet, _ViewFrames] | None = None
+        self._panorama: tuple[SphereXRig, ViewSet, ViewFrames] | None = None
+        self._image_values = ImageValues(
+            self.rig.camera, criterion, self.max_res_mm2_per_px, self.rig.exposure_s
+        )
 
     def reset(self) -> None:
         """Forget everything seen (a fresh map over the same cave)."""
@@ -169,7 +157,8 @@ class CoverageMap:
         """Faces of the mesh."""
         return int(self.best_res_mm2_per_px.shape[0])
 
-    def _range_m(self) -> float:
+    @property
+    def range_m(self) -> float:
         """Largest camera-to-point distance that can pass the criterion, m."""
         cam = self.rig.camera
         rng = float(cam.range_m(self.max_res_mm2_per_px))
@@ -187,7 +176,7 @@ class CoverageMap:
         range / cos(phi_corner)^1.5. Plus the largest circumradius of the faces in the KD-tree.
         """
         r_small = self.circumradius_m[self._small_faces]
-        return self._range_m() + (float(r_small.max()) if r_small.size else 0.0)
+        return self.range_m + (float(r_small.max()) if r_small.size else 0.0)
 
     def capture(
         self,
@@ -245,7 +234,7 @@ class CoverageMap:
         # Pairs whose best possible value cannot beat the map are dropped before any per-view
         # work (a team re-images places often). Dropping keeps the order of the others, which
         # breaks ties between robots below.
-        floor = self._value_floor(rho, facing, pf)
+        floor = self._image_values.floor(rho, facing, self.circumradius_m[pf])
         keep = front & (floor <= self.max_res_mm2_per_px) & (floor < self.best_res_mm2_per_px[pf])
         pr, pf = pr[keep], pf[keep]
 
@@ -280,55 +269,17 @@ class CoverageMap:
             n_images=n * len(vs), n_pairs=n_pairs, improved=faces_w, data_bytes=data
         )
 
-    def _views(self, views: ViewSet | None) -> tuple[ViewSet, _ViewFrames]:
+    def _views(self, views: ViewSet | None) -> tuple[ViewSet, ViewFrames]:
         """The views of a capture and their frames.
 
         The default panorama is built once per rig (a frozen dataclass; a new rig rebuilds it).
         """
         if views is not None:
-            return views, _ViewFrames.of(views, self.rig.camera)
+            return views, ViewFrames.of(views, self.rig.camera)
         if self._panorama is None or self._panorama[0] is not self.rig:
             vs = self.rig.panorama()
-            self._panorama = (self.rig, vs, _ViewFrames.of(vs, self.rig.camera))
+            self._panorama = (self.rig, vs, ViewFrames.of(vs, self.rig.camera))
         return self._panorama[1], self._panorama[2]
-
-    def _value_floor(
-        self, rho: FloatArray, facing: FloatArray, faces: NDArray[np.int64]
-    ) -> FloatArray:
-        """A lower bound (mm^2/px) on the value of a face in any image of the pair's robot.
-
-        rho: camera-to-centroid range, facing: distance from the camera to the face's plane
-        (dot(normal, centroid - camera)), m. Every point valued (the samples and, footprint,
-        the frame crossings of the sample triangle) is within _FRAME_INSET circumradii of the
-        centroid and on the plane, so its range is at least s = max(rho - _FRAME_INSET r,
-        facing). Range: eq. 6 at s. Footprint: on the plane A = R(rho) cos^3(phi) / cos(alpha)
-        = R(z) z / facing with z the depth, and in the frame z >= rho cos(phi_corner), so
-        A >= R(s cos(phi_corner)) s cos(phi_corner) / facing. Blur only enlarges the value.
-        Slack well above rounding (1e-9 m, 1e-6 relative on the plane distance, the frame
-        tolerance in the corner angle) keeps it a bound; the footprint bound is not used within
-        1 cm of a face, where the frame tolerances are no longer small against the range.
-        """
-        cam = self.rig.camera
-        s = (
-            np.maximum(
-                (rho - _FRAME_INSET * self.circumradius_m[faces]) * (1.0 - 1e-9),
-                facing * (1.0 - 1e-6),
-            )
-            - 1e-9
-        )
-        s = np.maximum(s, 0.0)
-        if self.criterion == "range":
-            floor = cam.res_mm2_per_px(s)
-        else:
-            tol = 1e-5  # on tan(half field of view): the frame tests allow ~1e-9
-            cos_corner = 1.0 / math.sqrt(
-                1.0 + (cam.tan_half_h + tol) ** 2 + (cam.tan_half_v + tol) ** 2
-            )
-            z = s * cos_corner
-            with np.errstate(divide="ignore", invalid="ignore"):
-                floor = cam.res_mm2_per_px(z) * z / (facing * (1.0 + 1e-6) + 1e-9)
-            floor = np.where(s >= 1e-2, floor, 0.0)
-        return floor * (1.0 - 1e-9)
 
     def _best_image(
         self,
@@ -338,7 +289,7 @@ class CoverageMap:
         sy: FloatArray,
         pos: FloatArray,
         vel: FloatArray,
-        frames: _ViewFrames,
+        frames: ViewFrames,
         vs: ViewSet,
     ) -> tuple[NDArray[np.int64], NDArray[np.int64], FloatArray]:
         """For a block of pairs: (pair, best image, its value) where the value could improve.
@@ -357,12 +308,12 @@ class CoverageMap:
             best_now = best_now[rows]
             if rows.size == 0:
                 return rows, rows, np.zeros(0)
-        cand = self._frustum_candidates(
+        cand = frustum_candidates(
             np.ascontiguousarray(rel[:, 0]), self.circumradius_m[pf], frames.planes
         )
-        nrm = _unyaw(self.normals[pf], cy, sy)
-        v = _unyaw(vel[pr], cy, sy)
-        value = self._combo_values(rel, rho, nrm, v, cand, frames, vs)  # (P, K)
+        nrm = unyaw(self.normals[pf], cy, sy)
+        v = unyaw(vel[pr], cy, sy)
+        value = self._image_values.in_images(rel, rho, nrm, v, cand, frames, vs)  # (P, K)
         k_best = np.argmin(value, axis=1)  # the first of equal values, as a stable sort
         v_best = np.take_along_axis(value, k_best[:, None], axis=1)[:, 0]
         # Only pairs that improve the map need an occlusion ray (the map only improves).
@@ -429,20 +380,7 @@ class CoverageMap:
         """Centroids (B, 3) of the faces outside the KD-tree and their reach (B,), m: the
         camera range plus the face's circumradius (like `query_radius_m`, fixed at first use)."""
         big = self._big_faces
-        return self.centroids[big], self._range_m() + self.circumradius_m[big]
-
-    def _frustum_candidates(
-        self, d_loc: FloatArray, radius_m: FloatArray, planes: FloatArray
-    ) -> NDArray[np.bool_]:
-        """(P, K) True where the face's bounding sphere may cut image k's frustum.
-
-        Each image frustum is the intersection of four half-spaces through the camera centre;
-        a sphere of radius r lies wholly outside when its centre is more than r outside one.
-        """
-        worst = d_loc @ planes[0]
-        for j in range(1, 4):
-            np.minimum(worst, d_loc @ planes[j], out=worst)
-        return worst >= -radius_m[:, None]
+        return self.centroids[big], self.range_m + self.circumradius_m[big]
 
     def _samples(
         self,
@@ -462,127 +400,8 @@ class CoverageMap:
         tri = self.triangles[pf]
         if self.criterion == "footprint":
             tri = np.concatenate([tri, 0.5 * (tri + np.roll(tri, 1, axis=1))], axis=1)
-        pts = np.concatenate([ctr, ctr + _FRAME_INSET * (tri - ctr)], axis=1)
-        return _unyaw(pts - pos[pr][:, None, :], cy[:, None], sy[:, None])
-
-    def _combo_values(
-        self,
-        rel: FloatArray,
-        rho: FloatArray,
-        nrm: FloatArray,
-        v: FloatArray,
-        cand: NDArray[np.bool_],
-        frames: _ViewFrames,
-        vs: ViewSet,
-    ) -> FloatArray:
-        """Resolution (mm^2/px) of each pair's face in each image (P, K): best over its samples.
-
-        rel (P, Q, 3) samples and rho (P, Q) their ranges, nrm (P, 3) face normals and v (P, 3)
-        camera velocities, all in the robot frame; cand (P, K) the images that may contain the
-        face (inf elsewhere). The face's value in an image is the best of its samples inside the
-        frame; for the footprint criterion, for a face the frame cuts, also the points where the
-        sample triangle's edges cross the frame (off-axis pixels resolve smaller areas, so the
-        sharpest part of such a face in the image is at the frame edge).
-        """
-        cam = self.rig.camera
-        omega = vs.angular_rate_rad_s
-        cp, ck = np.nonzero(cand)  # the C (pair, image) combinations to look at
-        q_rel = rel[cp]  # (C, Q, 3)
-        # In each image's camera frame: one 3x3 product per combination.
-        q_cam = q_rel @ frames.r_t[ck]
-        x, y, z = q_cam[..., 0], q_cam[..., 1], q_cam[..., 2]
-        inside = (np.abs(x) <= z * (cam.tan_half_h + _FRAME_TOL)) & (
-            np.abs(y) <= z * (cam.tan_half_v + _FRAME_TOL)
-        )  # (C, Q)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            cos_inc, v_perp = self._point_terms(rel, rho, nrm, v, omega)
-        best = self._values(
-            rho[cp],
-            None if cos_inc is None else cos_inc[cp],
-            z,
-            inside,
-            None if v_perp is None else (v_perp[cp], omega[ck][:, None]),
-        ).min(axis=1)
-        if self.criterion == "footprint":
-            # Faces the frame cuts: their sharpest part in the image is at the frame edge.
-            n_in = inside[:, :4].sum(axis=1)  # of the centroid and the vertex samples
-            cut = np.flatnonzero((n_in > 0) & (n_in < 4))
-            if cut.size:
-                e_rel, e_cam, e_in = _frame_crossings(
-                    q_rel[cut, 1:4], q_cam[cut, 1:4], _side_planes_cam(cam)
-                )
-                pc, kc = cp[cut], ck[cut]
-                e_val = self._point_values(e_rel, e_cam, e_in, nrm[pc], v[pc], omega[kc])
-                best[cut] = np.minimum(best[cut], e_val.min(axis=1))
-        val = np.full(cand.shape, np.inf)
-        val[cp, ck] = best
-        return val
-
-    def _point_terms(
-        self, p_rel: FloatArray, rho: FloatArray, nrm: FloatArray, v: FloatArray, omega: FloatArray
-    ) -> tuple[FloatArray | None, FloatArray | None]:
-        """View-independent terms at points p_rel (S, M, 3) at ranges rho (S, M), robot frame.
-
-        cos_inc (S, M): cosine of the incidence on the face of normal nrm (S, 3), footprint
-        criterion only; v_perp (S, M): camera speed across the ray (m/s) for velocity v (S, 3),
-        only when something blurs (exposure, and v or a rotation rate in omega not zero).
-        """
-        cos_inc = None
-        if self.criterion == "footprint":
-            cos_inc = np.einsum("si,smi->sm", nrm, p_rel) / rho
-        if not (self.rig.exposure_s > 0.0 and (np.any(omega) or np.any(v))):
-            return cos_inc, None
-        along = np.einsum("smi,si->sm", p_rel, v) / rho
-        v_perp = np.sqrt(np.maximum(np.einsum("si,si->s", v, v)[:, None] - along**2, 0))
-        return cos_inc, v_perp
-
-    def _values(
-        self,
-        rho: FloatArray,
-        cos_inc: FloatArray | None,
-        depth: FloatArray,
-        inside: NDArray[np.bool_],
-        motion: tuple[FloatArray, FloatArray] | None,
-    ) -> FloatArray:
-        """Resolution (mm^2/px) at points (arrays broadcast); inf off the frame or above max_res.
-
-        Criterion `range`: eq. 6 at the range rho (m); `footprint`:
-        `CameraModel.footprint_mm2_per_px` with cos(off axis) = depth / rho (depth along the
-        optical axis, m) and the incidence cosine cos_inc; both times the motion-blur factor
-        (`CameraModel.blur_factor`) for motion = (speed across the ray m/s, rotation rate
-        rad/s), None at rest.
-        """
-        cam = self.rig.camera
-        with np.errstate(divide="ignore", invalid="ignore"):
-            val = cam.res_mm2_per_px(rho)
-            if self.criterion == "footprint":
-                # Off the frame the value is discarded: cos(off axis) = 1 there keeps np.power
-                # on its fast path (it is slow on negative bases).
-                cos_axis = np.where(inside, depth, rho) / rho
-                val = np.where(cos_inc > 0.0, val * cos_axis**3 / cos_inc, np.inf)
-            if motion is not None:
-                val = val * cam.blur_factor(rho, motion[0], motion[1], self.rig.exposure_s)
-        return np.where(inside & (val <= self.max_res_mm2_per_px), val, np.inf)
-
-    def _point_values(
-        self,
-        p_rel: FloatArray,
-        p_cam: FloatArray,
-        inside: NDArray[np.bool_],
-        nrm: FloatArray,
-        v: FloatArray,
-        omega: FloatArray,
-    ) -> FloatArray:
-        """Resolution (mm^2/px) at points (S, M, 3) given in the robot and the camera frame.
-
-        inf where the point is outside the frame or coarser than max_res (`_values`); v (S, 3)
-        camera velocity, robot frame; omega (S,) rotation rate of each row's camera.
-        """
-        with np.errstate(divide="ignore", invalid="ignore"):
-            rho = np.sqrt(np.einsum("smi,smi->sm", p_rel, p_rel))
-            cos_inc, v_perp = self._point_terms(p_rel, rho, nrm, v, omega)
-        motion = None if v_perp is None else (v_perp, omega[:, None])
-        return self._values(rho, cos_inc, p_cam[..., 2], inside, motion)
+        pts = np.concatenate([ctr, ctr + FRAME_INSET * (tri - ctr)], axis=1)
+        return unyaw(pts - pos[pr][:, None, :], cy[:, None], sy[:, None])
 
     def _visible(self, cam: FloatArray, faces: NDArray[np.int64]) -> NDArray[np.bool_]:
         """Line of sight from each camera to its face: centroid, else any of 3 inset points."""
@@ -720,55 +539,11 @@ def _check_face_size(triangles: FloatArray, limit_m: float, max_res: float) -> N
     )
 
 
-def _unyaw(v: FloatArray, c: FloatArray, s: FloatArray) -> FloatArray:
-    """Rotate vectors v (..., 3) by -yaw about z (world -> robot frame); c, s broadcast."""
-    out = np.empty(np.broadcast_shapes(v.shape, np.shape(c) + (3,)))
-    out[..., 0] = c * v[..., 0] + s * v[..., 1]
-    out[..., 1] = -s * v[..., 0] + c * v[..., 1]
-    out[..., 2] = v[..., 2]
-    return out
-
-
-def _side_planes_cam(cam: CameraModel) -> FloatArray:
-    """Inward unit normals (4, 3) of the frame's side planes, camera frame (x right, y down)."""
-    ch, sh = _cos_sin_atan(cam.tan_half_h)
-    cv, sv = _cos_sin_atan(cam.tan_half_v)
-    return np.array([[-ch, 0.0, sh], [ch, 0.0, sh], [0.0, -cv, sv], [0.0, cv, sv]])
-
-
-def _frame_crossings(
-    tri_rel: FloatArray, tri_cam: FloatArray, planes: FloatArray
-) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
-    """Points where the edges of triangles (S, 3, 3) cross the frame's side planes.
-
-    Returns them in the robot and camera frames (S, 12, 3) (3 edges x 4 planes; a linear map
-    keeps the crossing parameter) and whether each is a real crossing inside the frame.
-    """
-    a_c, b_c = tri_cam, np.roll(tri_cam, -1, axis=1)
-    a_r, b_r = tri_rel, np.roll(tri_rel, -1, axis=1)
-    da, db = a_c @ planes.T, b_c @ planes.T  # (S, 3 edges, 4 planes)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = da / (da - db)
-    real = (da * db < 0.0) & (t >= 0.0) & (t <= 1.0)
-    t = np.where(real, t, 0.0)[..., None]  # (S, 3, 4, 1)
-    p_c = (a_c[:, :, None, :] + t * (b_c - a_c)[:, :, None, :]).reshape(-1, 12, 3)
-    p_r = (a_r[:, :, None, :] + t * (b_r - a_r)[:, :, None, :]).reshape(-1, 12, 3)
-    # On its own plane a crossing is at distance ~0: allow a little slack there.
-    inside = np.all(p_c @ planes.T >= -1e-9 * (1.0 + np.abs(p_c[..., 2:3])), axis=2)
-    return p_r, p_c, real.reshape(-1, 12) & inside
-
-
 def _firsts(sorted_keys: NDArray[np.int64]) -> NDArray[np.int64]:
     """Index of the first element of each run of equal keys in a sorted array."""
     if sorted_keys.size == 0:
         return np.zeros(0, dtype=np.int64)
     return np.flatnonzero(np.r_[True, sorted_keys[1:] != sorted_keys[:-1]])
-
-
-def _cos_sin_atan(t: float) -> tuple[float, float]:
-    """cos and sin of atan(t)."""
-    h = math.hypot(1.0, t)
-    return 1.0 / h, t / h
 
 
 def _occluded_short(cave: Cave, a: FloatArray, b: FloatArray) -> NDArray[np.bool_]:
@@ -778,59 +553,3 @@ def _occluded_short(cave: Cave, a: FloatArray, b: FloatArray) -> NDArray[np.bool
     with np.errstate(invalid="ignore", divide="ignore"):
         b_short = b - d * np.minimum(_SHORTEN_M / length, 0.5)
     return cave.occluded(a, np.where(length > 0, b_short, b))
-
-
-def reference_coverage(
-    cave: Cave,
-    positions: ArrayLike,
-    yaw_rad: ArrayLike = 0.0,
-    *,
-    rig: SphereXRig | None = None,
-    views: ViewSet | None = None,
-    criterion: str = "range",
-    max_res_mm2_per_px: float = 80.0,
-    velocities_m_s: ArrayLike | None = None,
-    stride_px: int = 1,
-) -> FloatArray:
-    """Per-pixel ray-cast reference: best resolution per face (F,), inf where never hit.
-
-    Casts one embree ray through the centre of every pixel (every `stride_px`) of every image,
-    takes the first face hit and its resolution at the hit point by the same criterion and blur
-    as `CoverageMap`. Slow (one million rays per image): for tests and validation.
-    """
-    rig = rig or SphereXRig()
-    cam: CameraModel = rig.camera
-    vs = views if views is not None else rig.panorama()
-    pos = np.atleast_2d(np.asarray(positions, dtype=np.float64))
-    n = pos.shape[0]
-    yaw = np.broadcast_to(np.asarray(yaw_rad, dtype=np.float64), (n,))
-    vel = (
-        np.zeros((n, 3))
-        if velocities_m_s is None
-        else np.broadcast_to(np.asarray(velocities_m_s, dtype=np.float64), (n, 3))
-    )
-    probe = CoverageMap(cave, rig, criterion, max_res_mm2_per_px)
-    normals = probe.normals
-    rays_cam = cam.pixel_rays_cam(stride_px)  # (M, 3)
-    best = np.full(len(normals), np.inf)
-    for i in range(n):  # reference only: clarity over speed
-        for k in range(len(vs)):
-            rot = rotation_world_to_camera(yaw[i] + vs.heading_rad[k], vs.elevation_rad[k])
-            dirs = rays_cam @ rot  # camera -> world: R^T d
-            dist, face = cave.first_hit(
-                np.broadcast_to(pos[i], dirs.shape), dirs, probe.query_radius_m
-            )
-            hit = face >= 0
-            rho, f, d_c, d_w = dist[hit], face[hit], rays_cam[hit], dirs[hit]
-            if criterion == "range":
-                val = cam.res_mm2_per_px(rho)
-            else:
-                cos_inc = np.einsum("ij,ij->i", normals[f], d_w)
-                val = cam.footprint_mm2_per_px(rho, d_c[:, 2], cos_inc)
-            v = vel[i]
-            along = d_w @ v
-            v_perp = np.sqrt(np.maximum(v @ v - along**2, 0.0))
-            val = val * cam.blur_factor(rho, v_perp, vs.angular_rate_rad_s[k], rig.exposure_s)
-            keep = val <= max_res_mm2_per_px
-            np.minimum.at(best, f[keep], val[keep])
-    return best

@@ -125,7 +125,7 @@ def goal_distance_m(world) -> float:
     goal = world.scenario.mission.coverage_fraction
     k = int(np.searchsorted(cum, goal * cum[-1] - 1e-9))
     s0 = float(world.cave.locate(world.cave.base1[None])[0][0])
-    reach = float(world.coverage._range_m())
+    reach = float(world.coverage.range_m)
     return max(float(key[order][min(k, key.size - 1)]) - s0 - reach, 0.0)
 
 

@@ -33,7 +33,7 @@ class StopPlanner:
     def __init__(self, world, region: np.ndarray | None = None):
         cov, cave = world.coverage, world.cave
         self.world = world
-        self.range_m = cov._range_m()
+        self.range_m = cov.range_m
         mask = world.target_mask if region is None else world.target_mask & region
         faces = np.flatnonzero(mask)
         station, _, passage = cave.locate(cov.centroids[faces])
@@ -127,7 +127,7 @@ class PaperStops:
             self.stops = stops
             return
         cave, r = world.cave, world.robot.radius_m
-        spacing = 2.0 * float(world.coverage._range_m())
+        spacing = 2.0 * float(world.coverage.range_m)
         stops = []
         for k, p in enumerate(cave.passages):
             start = 0.0 if p.parent is not None else max(float(p.station_m[0]), 0.0)

@@ -760,7 +760,7 @@ def mappable_faces(cave: Cave, coverage: CoverageMap, radius_m: float) -> np.nda
     that resolution at all (in the paper's 4 m x 3 m tube at 5 mm^2/px the crown of the roof is
     such a wall). Geometry only (`sim.reach`); occlusion is left to the real images.
     """
-    reach = coverage._range_m()
+    reach = coverage.range_m
     pts, tangents = rest_lattice(cave, coverage, radius_m)
     mask = np.zeros(coverage.n_faces, bool)
     mask[faces_seen_from(coverage.rig, reach, pts, tangents, coverage.centroids)] = True
@@ -771,7 +771,7 @@ def rest_lattice(cave: Cave, coverage: CoverageMap, radius_m: float
                  ) -> tuple[np.ndarray, np.ndarray]:
     """The resting places considered for panoramas: stations half the camera range apart (at
     most 2 m), five lateral offsets across the floor."""
-    step = float(np.clip(coverage._range_m() / 2.0, 0.25, 2.0))
+    step = float(np.clip(coverage.range_m / 2.0, 0.25, 2.0))
     return resting_lattice(cave, radius_m, step, offsets_frac=(-1.0, -0.5, 0.0, 0.5, 1.0))
 
 

@@ -14,7 +14,8 @@ import trimesh
 from caveswarm.cave import Cave, generate, preset
 from caveswarm.cave.rays import RayCaster
 from caveswarm.mapping.camera import CameraModel, SphereXRig
-from caveswarm.mapping.coverage import CoverageMap, reference_coverage
+from caveswarm.mapping.coverage import CoverageMap
+from caveswarm.mapping.coverage_reference import reference_coverage
 
 CAM = CameraModel()
 LEVEL = SphereXRig().snapshot(0.0, top=False)  # one level turret image along the robot yaw
