@@ -472,9 +472,8 @@ def load_cave(path: str | os.PathLike, ray_backend: str = "auto") -> Cave:
 
 @njit(cache=True, nogil=True)
 def _dot3(ax, ay, az, bx, by, bz):
-    """a . b, summed (x + z) + y: the order numpy's einsum takes over an axis of 3 (the
-    point-triangle distances were computed by it)."""
-    return (ax * bx + az * bz) + ay * by
+    """a . b of two vectors given by their components."""
+    return ax * bx + ay * by + az * bz
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

@@ -168,9 +168,8 @@ class RayCaster:
 def _segment_rays(a, b, shift, eps):
     """Embree rays (float32) of segments a -> b (N, 3) in the mesh's shifted frame: origins
     ``eps`` along the segment, unit directions, far limits ``length - 2 eps``, and which
-    segments are longer than 2 eps (only those are cast). One pass instead of a dozen
-    array operations; the arithmetic is that of the numpy expressions
-    length = sqrt((dx dx + dy dy) + dz dz), u = d / length, o = (eps u + a) - shift."""
+    segments are longer than 2 eps (only those are cast): with d = b - a, length = |d|,
+    u = d / length, o = (a + eps u) - shift, far = length - 2 eps."""
     n = a.shape[0]
     o32 = np.empty((n, 3), np.float32)
     u32 = np.empty((n, 3), np.float32)

@@ -69,12 +69,12 @@ def _fly(start, target, v0, t_plan, launch_noise, mcc_noise, g, speed_frac, poin
     delta-v (K,) (m/s) and flight time (K,) (s).
 
     The launch velocity is the planned one perturbed (`_perturb_one`, normals
-    ``launch_noise`` (K, 4)). Ballistic flight in uniform gravity (`physics.ballistics`),
+    ``launch_noise`` (K, 3)). Ballistic flight in uniform gravity (`physics.ballistics`),
     landing on the plane of the target height on the descending branch. With
     ``mid_course``, at ``mcc_at_frac`` of the planned time T_p a burn re-aims at the target for
     the planned arrival (fixed-time ballistic targeting: v = (p_T - p_c + (g/2) T^2 z_hat) / T,
     T = T_p - t_c), with an error of 1 sigma = mcc_frac |dv| + mcc_floor split evenly over the
-    three axes (normals ``mcc_noise[:, :3]``)."""
+    three axes (normals ``mcc_noise`` (K, 3))."""
     K = start.shape[0]
     land = np.empty((K, 3))
     v_end = np.empty((K, 3))
@@ -84,7 +84,7 @@ def _fly(start, target, v0, t_plan, launch_noise, mcc_noise, g, speed_frac, poin
     p = np.empty(3)
     v = np.empty(3)
     for i in range(K):
-        _perturb_one(v0[i], launch_noise[i], speed_frac, pointing_rad, 0.0, v_act[i])
+        _perturb_one(v0[i], launch_noise[i], speed_frac, pointing_rad, v_act[i])
         t0 = 0.0
         p[:] = start[i]
         v[:] = v_act[i]
@@ -117,10 +117,10 @@ def _fly(start, target, v0, t_plan, launch_noise, mcc_noise, g, speed_frac, poin
 
 
 @njit(cache=True, nogil=True)
-def _perturb_one(v, n, frac, angle, floor, out):
-    """Velocity v (3,) with a relative magnitude error (1 sigma ``frac``, normal n[0]), plus
-    ``floor`` n[3], and a pointing error perpendicular to it (1 sigma ``angle`` rad per axis,
-    normals n[1], n[2], about any basis: the error is isotropic about v), into out (3,)."""
+def _perturb_one(v, n, frac, angle, out):
+    """Velocity v (3,) with a relative magnitude error (1 sigma ``frac``, normal n[0]) and a
+    pointing error perpendicular to it (1 sigma ``angle`` rad per axis, normals n[1], n[2],
+    about any basis: the error is isotropic about v), into out (3,)."""
     speed = np.sqrt((v[0] * v[0] + v[1] * v[1]) + v[2] * v[2])
     if speed > 0:
         vx, vy, vz = v[0] / speed, v[1] / speed, v[2] / speed
@@ -131,7 +131,7 @@ def _perturb_one(v, n, frac, angle, floor, out):
     norm = np.sqrt((e1x * e1x + e1y * e1y) + e1z * e1z)
     e1x, e1y, e1z = e1x / norm, e1y / norm, e1z / norm
     e2x, e2y, e2z = vy * e1z - vz * e1y, vz * e1x - vx * e1z, vx * e1y - vy * e1x
-    mag = speed * (1.0 + frac * n[0]) + floor * n[3]
+    mag = speed * (1.0 + frac * n[0])
     perp = speed * angle
     out[0] = vx * mag + (e1x * n[1] + e2x * n[2]) * perp
     out[1] = vy * mag + (e1y * n[1] + e2y * n[2]) * perp
@@ -157,7 +157,7 @@ def execute_hops(
     time (fixed-time ballistic targeting: v = (p_T - p_c + g T^2/2 z_hat) / T), itself with
     error. Braking (propulsive landing) cancels the actual landing speed. Propellant by the
     rocket equation over launch + correction + braking. Random numbers come only from ``rng``
-    (4 + 4 normals per hop, drawn for every row so the stream does not depend on feasibility).
+    (3 + 3 normals per hop, drawn for every row so the stream does not depend on feasibility).
     """
     robot = robot or SphereX()
     cfg = config or HopConfig()
@@ -175,7 +175,7 @@ def execute_hops(
         v0p = np.where(ok[:, None], plan.v0_vec, 0.0)
         tp = np.where(ok, plan.t_flight_s, 0.0)
     # Launch, then correction normals: drawn always, the same stream with or without MCC.
-    launch_noise, mcc_noise = rng.standard_normal((2, K, 4))
+    launch_noise, mcc_noise = rng.standard_normal((2, K, 3))
     land, v_end, v_act, dv_mcc, t_total = _fly(
         plan.start, plan.target, v0p, tp, launch_noise, mcc_noise, float(g), noise.speed_frac,
         noise.pointing_rad, noise.mcc_frac, noise.mcc_floor_mps, mid_course, mcc_at_frac,

@@ -82,7 +82,8 @@ def test_the_dwell_is_accounted_in_the_breakdown() -> None:
     # The explorer's own time starts after the chain: its map time includes the laying.
     parallel = run_mission(_scenario(None), explorer_metrics=True)
     assert m["map_time_s"] > parallel["map_time_s"] + 0.9 * m["laying_s"]
-    assert m["explorer_imaging_s"] == parallel["explorer_imaging_s"]  # the same 2R stops
+    # The same 2R stops (their durations summed from clock times: equal to rounding).
+    assert m["explorer_imaging_s"] == pytest.approx(parallel["explorer_imaging_s"], rel=1e-12)
 
 
 def test_paper_operations_are_deterministic() -> None:

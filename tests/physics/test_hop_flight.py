@@ -82,7 +82,7 @@ def _fly_numpy(start, target, v0, t_plan, launch_noise, mcc_noise, g, noise, mid
         v_now = v_act - np.outer(g * t0, [0.0, 0.0, 1.0])
         dv_mcc = np.linalg.norm(v_req - v_now, axis=1)
         sig = noise.mcc_frac * dv_mcc + noise.mcc_floor_mps
-        v = v_req + mcc_noise[:, :3] * (sig / np.sqrt(3.0))[:, None]
+        v = v_req + mcc_noise * (sig / np.sqrt(3.0))[:, None]
     dz = target[:, 2] - p[:, 2]
     t = (v[:, 2] + np.sqrt(np.maximum(v[:, 2] ** 2 - 2.0 * g * dz, 0.0))) / g
     land = p + v * t[:, None]
@@ -100,7 +100,7 @@ def test_fly_kernel_matches_numpy():
     rng = np.random.default_rng(11)
     v0 = p.v0_vec.copy()
     v0[:2] = [[0.0, 0.0, 3.0], [0.0, 0.0, 0.0]]  # straight up (the other helper axis); at rest
-    launch, mcc = rng.standard_normal((2, K, 4))
+    launch, mcc = rng.standard_normal((2, K, 3))
     noise = HopNoise(speed_frac=0.05, pointing_rad=0.05, mcc_frac=0.1, mcc_floor_mps=0.02)
     for mid_course in (False, True):
         n = (noise.speed_frac, noise.pointing_rad, noise.mcc_frac, noise.mcc_floor_mps)
