@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from caveswarm.cave import generate, preset
-from caveswarm.cave.rays import RayCaster, embree_available
+from caveswarm.cave.rays import RayCaster, _segment_rays, embree_available
 from caveswarm.errors import BackendWarning
 
 
@@ -70,3 +70,19 @@ def test_chunked_casts_give_the_single_casts_answers(small_cave, monkeypatch):
     assert max(sizes) == 7 and sum(sizes) == 2 * 50
     for got, want in zip(chunked, whole, strict=True):
         assert got.shape == want.shape and np.array_equal(got, want)
+
+
+def test_segment_rays_match_numpy():
+    rng = np.random.default_rng(4)
+    a = rng.normal(0.0, 5.0, (500, 3))
+    b = a + rng.normal(0.0, 2.0, (500, 3))
+    b[:5] = a[:5] + 1e-6  # shorter than 2 eps: not cast
+    shift = np.array([10.0, -3.0, 1.0])
+    eps = 1e-4
+    o32, u32, far32, live = _segment_rays(a, b, shift, eps)
+    length = np.linalg.norm(b - a, axis=1)
+    u = (b - a) / length[:, None]
+    np.testing.assert_array_equal(live, length > 2 * eps)
+    np.testing.assert_allclose(u32, u.astype(np.float32), rtol=1e-6)
+    np.testing.assert_allclose(o32, (eps * u + a - shift).astype(np.float32), rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(far32, (length - 2 * eps).astype(np.float32), rtol=1e-6, atol=1e-7)

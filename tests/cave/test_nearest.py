@@ -1,4 +1,4 @@
-"""The cave's compiled kernels (cave.py, rays.py), each against a numpy reference."""
+"""The compiled nearest-surface and nearest-sample searches (`cave.nearest`) against numpy."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import numpy as np
 import trimesh
 
 from caveswarm.cave import cave as cave_mod
-from caveswarm.cave import rays as rays_mod
+from caveswarm.cave import nearest
 
 
 def _points_near(cave, n, rng, spread=1.0):
@@ -24,18 +24,18 @@ def test_triangle_distance_matches_trimesh():
     rng = np.random.default_rng(0)
     tri = rng.normal(0.0, 1.0, (3000, 3, 3))
     p = rng.normal(0.0, 1.5, (3000, 3))
-    got = np.array([cave_mod._triangle_dist2(*p[i], tri[i]) for i in range(len(p))])
+    got = np.array([nearest.triangle_dist2(*p[i], tri[i]) for i in range(len(p))])
     np.testing.assert_allclose(got, _dist2_numpy(p, tri), rtol=1e-9, atol=1e-12)
     bad = tri[0].copy()
     bad[1, 0] = np.nan
-    assert cave_mod._triangle_dist2(0.0, 0.0, 0.0, bad) == np.inf
+    assert nearest.triangle_dist2(0.0, 0.0, 0.0, bad) == np.inf
 
 
 def test_face_grid_lists_every_face_in_the_cells_its_box_meets(rich_cave):
     s = rich_cave._surface
     tri, origin, dims = s["triangles"], s["origin"], s["dims"]
     h = cave_mod._FACE_CELL_M
-    keys, starts, faces = cave_mod._face_grid(tri, origin, h, dims)
+    keys, starts, faces = nearest.face_grid(tri, origin, h, dims)
     lo = np.floor((tri.min(axis=1) - origin) / h).astype(np.int64)
     hi = np.floor((tri.max(axis=1) - origin) / h).astype(np.int64)
     rng = np.random.default_rng(1)
@@ -53,13 +53,13 @@ def test_grid_and_incident_distances_match_brute_force(rich_cave):
     rng = np.random.default_rng(2)
     p = _points_near(rich_cave, 40, rng)
     _, v = s["vertices"].query(p)
-    inc = cave_mod._incident_dist2(p, v, s["inc_start"], s["inc"], tri)
+    inc = nearest.incident_dist2(p, v, s["inc_start"], s["inc"], tri)
     every = np.array([_dist2_numpy(np.repeat(p[i : i + 1], len(tri), 0), tri) for i in range(40)])
     faces_of_v = [np.flatnonzero((rich_cave.mesh.faces == vi).any(axis=1)) for vi in v]
     want_inc = np.array([every[i, f].min() for i, f in enumerate(faces_of_v)])
     np.testing.assert_allclose(inc, want_inc, rtol=1e-9, atol=1e-12)
     for best in (inc, np.full(40, 0.25)):  # the nearest-vertex bound, and a cap of 0.5 m
-        got = cave_mod._grid_dist2(
+        got = nearest.grid_dist2(
             p, best, np.sqrt(best), s["origin"], cave_mod._FACE_CELL_M, s["dims"], s["keys"],
             s["starts"], s["faces"], tri, s["normal"], s["offset"],
         )  # fmt: skip
@@ -71,7 +71,7 @@ def test_grid_nearest_is_the_nearest_sample(rich_cave):
     spts = rich_cave._samples[0]
     rng = np.random.default_rng(3)
     xy = np.concatenate([_points_near(rich_cave, 2000, rng, 2.0)[:, :2], [[1e6, 1e6]]])
-    k = cave_mod._grid_nearest(xy, g["origin"], cave_mod._GRID_CELL_M, g["shape"], g["ny"],
+    k = nearest.grid_nearest(xy, g["origin"], cave_mod._GRID_CELL_M, g["shape"], g["ny"],
                                g["keys"], g["cand"], g["x"], g["y"])  # fmt: skip
     d2 = ((xy[:, None, :] - spts[None, :, :2]) ** 2).sum(axis=2)
     found = k >= 0
@@ -79,19 +79,3 @@ def test_grid_nearest_is_the_nearest_sample(rich_cave):
     np.testing.assert_array_equal(d2[found, k[found]], d2[found].min(axis=1))
     # A unique nearest sample where the kernel answered (ties are left to the tree).
     assert np.all((d2[found] == d2[found].min(axis=1)[:, None]).sum(axis=1) == 1)
-
-
-def test_segment_rays_match_numpy():
-    rng = np.random.default_rng(4)
-    a = rng.normal(0.0, 5.0, (500, 3))
-    b = a + rng.normal(0.0, 2.0, (500, 3))
-    b[:5] = a[:5] + 1e-6  # shorter than 2 eps: not cast
-    shift = np.array([10.0, -3.0, 1.0])
-    eps = 1e-4
-    o32, u32, far32, live = rays_mod._segment_rays(a, b, shift, eps)
-    length = np.linalg.norm(b - a, axis=1)
-    u = (b - a) / length[:, None]
-    np.testing.assert_array_equal(live, length > 2 * eps)
-    np.testing.assert_allclose(u32, u.astype(np.float32), rtol=1e-6)
-    np.testing.assert_allclose(o32, (eps * u + a - shift).astype(np.float32), rtol=1e-6, atol=1e-6)
-    np.testing.assert_allclose(far32, (length - 2 * eps).astype(np.float32), rtol=1e-6, atol=1e-7)
