@@ -10,7 +10,7 @@ from pathlib import Path
 
 import click
 
-from caveswarm.outputs import check_output
+from caveswarm.outputs import atomic_write, check_output
 
 
 def _csv(value: str | None) -> list[str] | None:
@@ -168,7 +168,7 @@ def report_cmd(
         check_output(plot, "--plot", suffixes=(".png", ".pdf", ".svg"))
     text = report.table(results, metrics=_csv(table_), group_by=_csv(group_by), fmt=fmt)
     if output is not None:
-        report.write_atomic(output, lambda tmp: tmp.write_text(text))
+        atomic_write(output, lambda tmp: tmp.write_text(text), "--output")
         click.echo(f"wrote {output}")
     else:
         click.echo(text, nl=False)

@@ -8,9 +8,10 @@ Every file or folder a command writes goes through here twice:
    there, so read-only mounts, /proc and permission bits all count), an existing folder where
    a file is wanted (or the reverse), a suffix not in `suffixes`, and less free space than
    `need_bytes` where the file system reports it.
-2. `atomic_write(path, write, field)` for the writing itself. `write(tmp)` writes a temporary
-   file beside `path` (same folder, same suffix, so writers that choose a format by the suffix
-   still work); it then replaces `path` in one rename. A failure while writing (a full disk, a
+2. `atomic_write(path, write, field)` for the writing itself (`caveswarm.atomic`, the one
+   helper every layer writes with, re-exported here). `write(tmp)` writes a temporary file
+   beside `path` (same folder, same suffix, so writers that choose a format by the suffix still
+   work); it then replaces `path` in one rename. A failure while writing (a full disk, a
    writer's exception) removes the temporary file and leaves any old `path` as it was; an
    `OSError` becomes one `ConfigError` line.
 
@@ -34,14 +35,13 @@ The CLI (`caveswarm.cli.main`) prints any `ConfigError` as one line with exit st
 from __future__ import annotations
 
 import contextlib
-import errno
 import os
 import shutil
 import tempfile
-from collections.abc import Callable, Iterable
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Any
 
+from caveswarm.atomic import atomic_write, why
 from caveswarm.errors import ConfigError
 
 # Below this much free space nothing is started: even a small table would not fit beside the
@@ -90,7 +90,7 @@ def check_output(
     try:
         exists, is_dir = p.exists(), p.is_dir()
     except OSError as exc:  # a component too long, a loop of links
-        raise ConfigError(field, text, f"cannot be used ({_why(exc)})") from None
+        raise ConfigError(field, text, f"cannot be used ({why(exc)})") from None
     if exists:
         if kind == "file" and is_dir:
             raise ConfigError(field, text, "is a folder; give a file name")
@@ -118,49 +118,11 @@ def _probe(folder: Path, field: str, text: str) -> None:
         fd, tmp = tempfile.mkstemp(prefix=".caveswarm-probe-", dir=folder)
     except OSError as exc:
         raise ConfigError(
-            field, text, f"its folder {folder} is not writable ({_why(exc)})"
+            field, text, f"its folder {folder} is not writable ({why(exc)})"
         ) from None
     os.close(fd)
     with contextlib.suppress(OSError):
         os.unlink(tmp)
 
 
-def _why(exc: OSError) -> str:
-    return exc.strerror or errno.errorcode.get(exc.errno or 0, type(exc).__name__)
-
-
-def atomic_write(
-    path: str | os.PathLike[str], write: Callable[[Path], Any], field: str = "output"
-) -> Path:
-    """Call `write(tmp)` on a temporary file beside `path`, then rename it to `path`.
-
-    Nothing is left behind on failure: the temporary file is removed and the old `path` (if
-    any) is untouched. An `OSError` (full disk, folder gone) becomes a `ConfigError` naming
-    `field`; any other exception of `write` propagates after the clean-up.
-    """
-    p = Path(path)
-    fd, name = tempfile.mkstemp(prefix=f".{p.stem[:64]}.", suffix=p.suffix, dir=p.absolute().parent)
-    os.close(fd)
-    tmp = Path(name)
-    try:
-        write(tmp)
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; a written file gets the usual
-        os.replace(tmp, p)
-    except OSError as exc:
-        _discard(tmp)
-        raise ConfigError(field, os.fspath(path), f"could not be written ({_why(exc)})") from None
-    except BaseException:
-        _discard(tmp)
-        raise
-    return p
-
-
-def _discard(tmp: Path) -> None:
-    with contextlib.suppress(OSError):
-        tmp.unlink()
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
+__all__ = ["atomic_write", "check_output"]

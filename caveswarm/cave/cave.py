@@ -21,6 +21,7 @@ from numba import njit
 from scipy.spatial import cKDTree
 
 from caveswarm import __version__
+from caveswarm.atomic import atomic_write
 from caveswarm.cave.centerline import Passage
 from caveswarm.cave.rays import RayCaster
 from caveswarm.cave.spec import CaveSpec
@@ -403,8 +404,9 @@ class Cave:
             "boulders": self.boulders.tolist(),
             "passages": [_passage_to_json(p) for p in self.passages],
         }
-        _atomic_write(path, lambda f: self.mesh.export(f, file_type=path.suffix[1:].lower()))
-        _atomic_write(sidecar, lambda f: f.write(json.dumps(meta).encode()))
+        fmt = path.suffix[1:].lower()
+        atomic_write(path, lambda f: self.mesh.export(f, file_type=fmt), mode="wb")
+        atomic_write(sidecar, lambda f: f.write(json.dumps(meta).encode()), mode="wb")
         return path
 
 
@@ -420,20 +422,6 @@ def _passage_to_json(p: Passage) -> dict[str, object]:
         "parent": p.parent,
         "junction_station_m": p.junction_station_m,
     }
-
-
-def _atomic_write(path: Path, write) -> None:
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    try:
-        with open(tmp, "wb") as f:
-            write(f)
-        os.replace(tmp, path)
-    except OSError as exc:
-        tmp.unlink(missing_ok=True)
-        raise ConfigError("output", str(path), f"cannot be written ({exc.strerror})") from None
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
 
 
 def load_cave(path: str | os.PathLike, ray_backend: str = "auto") -> Cave:

@@ -13,6 +13,8 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from caveswarm.atomic import atomic_write
+
 # Robot id of events that belong to the whole mission rather than one robot.
 MISSION = -1
 
@@ -57,16 +59,12 @@ class EventLog:
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write the log as JSON lines (one event per line), atomically."""
-        path = Path(path)
-        tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-        try:
-            with open(tmp, "w") as f:
-                for e in self.events:
-                    f.write(json.dumps(asdict(e), sort_keys=True) + "\n")
-            os.replace(tmp, path)
-        finally:
-            tmp.unlink(missing_ok=True)
-        return path
+
+        def write(f) -> None:
+            for e in self.events:
+                f.write(json.dumps(asdict(e), sort_keys=True) + "\n")
+
+        return atomic_write(path, write, field=None, mode="w")
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> EventLog:

@@ -19,8 +19,9 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from caveswarm.atomic import atomic_write
 from caveswarm.errors import ConfigError
-from caveswarm.sweep.report import LENGTH, RESOLUTION, load, lookup, stat, write_atomic
+from caveswarm.sweep.report import LENGTH, RESOLUTION, load, lookup, stat
 from caveswarm.sweep.store import RunRecord
 
 Panel = Callable[[Any, list[RunRecord]], None]
@@ -51,7 +52,7 @@ def standard_figures(db: str | Path, path: str | Path) -> list[str]:
         ax.set_visible(False)
     fig.tight_layout()
     try:
-        write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=120), field="--plot")
+        atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=120), field="--plot")
     finally:
         plt.close(fig)
     return [name for name, _ in panels]

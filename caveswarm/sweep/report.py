@@ -14,7 +14,7 @@ import json
 import math
 import statistics
 from collections import Counter
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -22,7 +22,6 @@ from typing import Any
 from caveswarm.cave.spec import CaveSpec
 from caveswarm.config import Scenario
 from caveswarm.errors import ConfigError
-from caveswarm.outputs import atomic_write
 from caveswarm.sweep.store import RunRecord, Store
 
 FORMATS = ("markdown", "csv", "json")
@@ -316,12 +315,6 @@ def table4_rows(records: list[RunRecord]) -> tuple[list[dict[str, Any]], list[st
             )
         rows.append(row)
     return rows, columns
-
-
-def write_atomic(path: str | Path, write: Callable[[Path], None], field: str = "--output") -> Path:
-    """Call `write(tmp)` on a temporary name beside `path` (same suffix), then rename it
-    (`caveswarm.outputs.atomic_write`: nothing is left behind on failure)."""
-    return atomic_write(path, write, field)
 
 
 def _num(v: Any) -> str:

@@ -7,7 +7,6 @@ directory, then rename), so a failed run leaves no half-written file.
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -21,6 +20,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
+from caveswarm.atomic import atomic_write  # noqa: E402
 from caveswarm.errors import ConfigError  # noqa: E402
 from caveswarm.mapping.camera import CameraModel  # noqa: E402
 from caveswarm.mapping.feasibility import (  # noqa: E402
@@ -47,20 +47,12 @@ def save_figure(fig: Figure, path: str | os.PathLike[str], dpi: int = 150) -> Pa
     if not out.parent.exists():
         plt.close(fig)
         raise ConfigError("--plot", str(path), "its directory must exist")
-    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=f".{fmt}", dir=out.parent)
-    os.close(fd)
     try:
-        fig.savefig(tmp, format=fmt, dpi=dpi, bbox_inches="tight")
-        # mkstemp makes the file private; give it the permissions a plain open() would.
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, out)
+        return atomic_write(
+            out, lambda tmp: fig.savefig(tmp, format=fmt, dpi=dpi, bbox_inches="tight"), "--plot"
+        )
     finally:
         plt.close(fig)
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return out
 
 
 def plot_table4(tab: Table4, path: str | os.PathLike[str]) -> Path:

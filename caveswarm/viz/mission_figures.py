@@ -34,6 +34,7 @@ from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
+from caveswarm.atomic import atomic_write  # noqa: E402
 from caveswarm.cave import Cave  # noqa: E402
 from caveswarm.physics.body import gravity_mps2  # noqa: E402
 from caveswarm.sim.events import EventLog  # noqa: E402
@@ -997,18 +998,16 @@ def animate(
         )
         title.set_text(text)
 
-    # Same temporary-name-then-rename as `save_figure`: no half-written animation is left.
-    tmp = out.with_name(f".{out.stem}.tmp{os.getpid()}{out.suffix}")
-    try:
+    def write(tmp: Path) -> None:
         if mp4:
             _save_mp4(fig, update, n_frames, str(tmp), fps, dpi)
         else:
             _save_gif(fig, update, dynamic, n_frames, str(tmp), fps, dpi)
-        os.replace(tmp, out)
+
+    try:  # as `save_figure`: no half-written animation is left
+        return atomic_write(out, write, None)
     finally:
         plt.close(fig)
-        tmp.unlink(missing_ok=True)
-    return out
 
 
 def _save_gif(fig, update, dynamic, n_frames: int, path: str, fps: int, dpi: int) -> None:

@@ -7,7 +7,6 @@ written under a temporary name and renamed, so no partial figure is left behind.
 
 from __future__ import annotations
 
-import os
 from collections.abc import Callable
 from pathlib import Path
 
@@ -17,22 +16,20 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from caveswarm.atomic import atomic_write  # noqa: E402
+
 FigureFn = Callable[[Path], list[Path]]
 
 
 def _save(fig, out_dir: Path, name: str) -> Path:
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    final = out_dir / name
-    tmp = out_dir / f".{name}.tmp{os.getpid()}.png"
     try:
-        fig.savefig(tmp, dpi=120, format="png")
-        os.replace(tmp, final)
+        return atomic_write(
+            out_dir / name, lambda tmp: fig.savefig(tmp, dpi=120, format="png"), None
+        )
     finally:
         plt.close(fig)
-        if tmp.exists():
-            tmp.unlink()
-    return final
 
 
 def fig7_attitude(out_dir: Path) -> list[Path]:

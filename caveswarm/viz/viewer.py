@@ -33,6 +33,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from caveswarm import __version__
+from caveswarm.atomic import atomic_write
 from caveswarm.errors import ConfigError
 
 if TYPE_CHECKING:
@@ -114,23 +115,16 @@ class FaceRecord:
 
     def save(self, path: str | os.PathLike) -> Path:
         """Compressed .npz, written to a temporary name and renamed."""
-        path = Path(path)
-        tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}.npz")
-        try:
-            np.savez_compressed(
-                tmp,
-                imaged_t_s=self.imaged_t_s,
-                delivered_t_s=self.delivered_t_s,
-                delivered_res_mm2_per_px=self.delivered_res_mm2_per_px,
-                target=self.target,
-                area_m2=self.area_m2,
-                res_target_mm2_per_px=self.res_target_mm2_per_px,
-                exact_times=self.exact_times,
-            )
-            os.replace(tmp, path)
-        finally:
-            tmp.unlink(missing_ok=True)
-        return path
+        arrays = {
+            "imaged_t_s": self.imaged_t_s,
+            "delivered_t_s": self.delivered_t_s,
+            "delivered_res_mm2_per_px": self.delivered_res_mm2_per_px,
+            "target": self.target,
+            "area_m2": self.area_m2,
+            "res_target_mm2_per_px": self.res_target_mm2_per_px,
+            "exact_times": self.exact_times,
+        }
+        return atomic_write(path, lambda tmp: np.savez_compressed(tmp, **arrays), None)
 
     def check(self, n_faces: int, run_dir: str | os.PathLike) -> None:
         """Refuse a record made for another mesh than the cave's (`n_faces` faces)."""
@@ -550,15 +544,7 @@ def write_page(meta: dict[str, Any], arrays: _Arrays, path: str | os.PathLike) -
     }
     template = (_HERE / "viewer.html").read_text()
     html = re.sub(r"__([A-Z]+)__", lambda m: parts.get(m.group(1), m.group(0)), template)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    try:
-        tmp.write_text(html, encoding="utf-8")
-        os.replace(tmp, path)
-    except OSError as exc:
-        raise ConfigError("output", str(path), f"cannot be written ({exc.strerror})") from None
-    finally:
-        tmp.unlink(missing_ok=True)
-    return path
+    return atomic_write(path, lambda tmp: tmp.write_text(html, encoding="utf-8"), "output")
 
 
 def _html_escape(text: str) -> str:
