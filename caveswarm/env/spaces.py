@@ -67,14 +67,8 @@ import numpy as np
 from gymnasium import spaces
 from numba import njit
 
-from caveswarm.sim.actions import (
-    Act,
-    Actions,
-    along_passage,
-    along_stations,
-    kind_in,
-    passage_groups,
-)
+from caveswarm.cave.passage import along_passage, along_stations, passage_groups
+from caveswarm.sim.actions import Act, Actions, kind_in
 from caveswarm.sim.world import ACTIVE, FAILED, STOWED, World
 
 OBS_NAMES = (

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from caveswarm.sim.actions import Act, Actions, along_passage
+from caveswarm.cave.passage import along_passage
+from caveswarm.sim.actions import Act, Actions
 from caveswarm.sim.world import ACTIVE, STOWED, World
 
 

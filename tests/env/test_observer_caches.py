@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from caveswarm.cave.passage import along_passage, along_stations, passage_groups
 from caveswarm.env import parallel_env
 from caveswarm.env import spaces as sp
-from caveswarm.sim.actions import along_passage, along_stations, passage_groups
 from caveswarm.sim.world import ACTIVE, FAILED
 
 BRANCHED = {"cave.n_branches": 2, "team.n_robots": 8}

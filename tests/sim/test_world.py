@@ -9,11 +9,12 @@ import sys
 import numpy as np
 import pytest
 
+from caveswarm.cave.passage import along_passage
 from caveswarm.config import Scenario
 from caveswarm.errors import CaveswarmError, ConfigError
 from caveswarm.missions import run_mission
 from caveswarm.policies import BucketBrigade
-from caveswarm.sim.actions import Act, Actions, along_passage
+from caveswarm.sim.actions import Act, Actions
 from caveswarm.sim.run import run_world
 from caveswarm.sim.world import FAILED, World
 

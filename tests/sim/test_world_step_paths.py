@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from caveswarm.cave.passage import along_passage
 from caveswarm.config import Scenario
 from caveswarm.sim import world as W
-from caveswarm.sim.actions import Act, Actions, along_passage
+from caveswarm.sim.actions import Act, Actions
 from caveswarm.sim.world import ACTIVITIES, FAILED, STOWED, World
 
 
