@@ -171,6 +171,11 @@ class World:
         # learn whether anything crossed the resolution without a pass over every face.
         self.imaged = self.coverage.best_res_mm2_per_px <= self.res_target
         self.imaged_updates = 0
+        # When each face was first imaged, and first delivered to Base 0, at the target
+        # resolution (s, inf never): delivery is stamped at the end of the transport step that
+        # completed the face's message (`sim.replay.FaceTimes` reads both).
+        self.imaged_t_s = np.full(self.coverage.n_faces, np.inf)
+        self.delivered_t_s = np.full(self.coverage.n_faces, np.inf)
 
         self._rock_closed: list[tuple[int, float]] = []
         # Hop plans by (start, target, propellant): worlds of one cave and robot may share it.
@@ -590,6 +595,7 @@ class World:
         improved = res.improved
         now = self.coverage.best_res_mm2_per_px[improved] <= self.res_target
         if (now != self.imaged[improved]).any():
+            self.imaged_t_s[improved[now & ~self.imaged[improved]]] = self.t
             self.imaged[improved] = now
             self.imaged_updates += 1
         n_bytes = np.round(res.data_bytes).astype(np.int64)
@@ -633,11 +639,13 @@ class World:
         self._n_delivered_rows = len(rows["msg_id"])
         done_any = False
         ids, n_bytes = rows["msg_id"][new].tolist(), rows["bytes"][new].tolist()
-        for mid, nb in zip(ids, n_bytes, strict=True):
+        stamps = rows["delivered_s"][new].tolist()
+        for mid, nb, t_s in zip(ids, n_bytes, stamps, strict=True):
             self._msg_received[mid] = self._msg_received.get(mid, 0) + nb
             if mid in self.messages and self._msg_received[mid] >= self.messages[mid][0]:
                 _, faces, vals = self.messages.pop(mid)
                 np.minimum.at(self.delivered_res, faces, vals)
+                np.minimum.at(self.delivered_t_s, faces[vals <= self.res_target], t_s)
                 done_any = True
         if done_any:
             ok = self.target_mask & (self.delivered_res <= self.res_target)
