@@ -115,12 +115,7 @@ def simulate_cmd(
     team_policy = make_policy(sc.mission.policy, sc.mission.policy_params,
                               sc.mission.operations)
     world = World(sc)
-    recorder = None
-    if out_dir is not None:
-        from caveswarm.viz.mission_figures import DeliveryRecorder
-
-        recorder = DeliveryRecorder(world)
-    progress = _Progress(world, recorder, quiet)
+    progress = _Progress(world, quiet)
     try:
         run_world(world, team_policy, progress=progress)
     finally:
@@ -131,20 +126,17 @@ def simulate_cmd(
     diagnosis = diagnose(world, scenario)
     click.echo(render_summary(sc, summary, diagnosis))
     if out_dir is not None:
-        written = write_outputs(
-            world, sc, summary, out_dir, recorder, not no_animation, diagnosis=diagnosis
-        )
+        written = write_outputs(world, sc, summary, out_dir, not no_animation, diagnosis=diagnosis)
         click.echo(f"wrote {len(written)} files to {out_dir}: {', '.join(written)}")
 
 
 class _Progress:
     """tqdm bar of the wall fraction delivered to Base 0 (up to the goal), with the mission
-    clock beside it; also feeds the delivery recorder after every step."""
+    clock beside it."""
 
-    def __init__(self, world, recorder, quiet: bool) -> None:
+    def __init__(self, world, quiet: bool) -> None:
         from tqdm import tqdm
 
-        self.recorder = recorder
         goal = 100.0 * world.scenario.mission.coverage_fraction
         self.bar = (
             None
@@ -159,8 +151,6 @@ class _Progress:
         )
 
     def __call__(self, world) -> None:
-        if self.recorder is not None:
-            self.recorder(world)
         if self.bar is not None:
             self.bar.n = min(100.0 * world.delivered_fraction, self.bar.total)
             self.bar.set_postfix_str(f"mission time {_hms(world.t)}", refresh=False)
@@ -216,13 +206,13 @@ def write_outputs(
     sc,
     summary: dict[str, Any],
     out_dir: Path,
-    recorder,
     animation: bool,
     diagnosis: dict[str, Any] | None = None,
 ) -> list[str]:
     """Every output into a staging folder beside `out_dir`, then moved in: an interrupted run
     leaves no half-written folder (and each file is replaced whole)."""
-    from caveswarm.viz.mission_figures import FaceTimes, coverage_curve, mission_figures
+    from caveswarm.sim.replay import FaceTimes, coverage_curve
+    from caveswarm.viz.mission_figures import mission_figures
 
     parent = out_dir.resolve().parent if not out_dir.exists() else out_dir.resolve()
     stage = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=parent))
@@ -236,16 +226,12 @@ def write_outputs(
         }
         (stage / "summary.json").write_text(json.dumps(record, indent=2, sort_keys=True) + "\n")
         world.log.save(stage / "events.jsonl")
-        times = (
-            FaceTimes.from_recorder(world, recorder)
-            if recorder is not None
-            else FaceTimes.approximate(world)
-        )
+        times = FaceTimes.from_world(world)
         t, imaged, delivered = coverage_curve(times, world.coverage.area_m2, world.target_mask)
         lines = ["t_s,imaged_fraction,delivered_fraction"]
         lines += [f"{a:.3f},{b:.6f},{c:.6f}" for a, b, c in zip(t, imaged, delivered, strict=True)]
         (stage / "coverage_vs_time.csv").write_text("\n".join(lines) + "\n")
-        mission_figures(world, stage, recorder, animation=animation)
+        mission_figures(world, stage, animation=animation)
         _write_page(world, sc, times, stage)
         names = sorted(p.name for p in stage.iterdir() if not p.name.startswith("."))
         if not out_dir.exists():

@@ -13,7 +13,7 @@ README) and `viewer.js` inlined, and the data as gzip-compressed typed arrays in
 offline bundle: measured in `benchmarks/bench_viewer.py` (docs/viewer.md has the figures).
 
 What moves comes from the event log (`MissionReplay`); when each face was imaged and delivered
-comes from `FaceTimes`; both live in `mission_figures` and are reused here. Radio links and
+comes from `FaceTimes`; both live in `caveswarm.sim.replay` and are reused here. Radio links and
 routes at each shown time are recomputed by a World of the same scenario that is never
 stepped: its link model, its rock-fall cuts and its routing, fed the replayed positions.
 """
@@ -39,8 +39,8 @@ from caveswarm.errors import ConfigError
 if TYPE_CHECKING:
     from caveswarm.cave import Cave
     from caveswarm.sim.events import EventLog
+    from caveswarm.sim.replay import FaceTimes, MissionReplay
     from caveswarm.sim.world import World
-    from caveswarm.viz.mission_figures import FaceTimes, MissionReplay
 
 PAGE_FILE = "mission.html"
 FACE_FILE = "faces.npz"
@@ -52,7 +52,7 @@ DEFAULT_FRAMES = 240
 # km: 1 km is drawn whole, 5 km (964 k faces) decimated (docs/viewer.md has the figures).
 DISPLAY_FACE_LIMIT = 500_000
 
-# Colours (sRGB). The wall classes are the 2D figures' (mission_figures.COVER_COLOURS).
+# Colours (sRGB). The wall classes are the 2D figures' (mission_draw.COVER_COLOURS).
 COLOURS = {
     "background": "#20232a",
     "other": "#7d7266",  # faces that are not target walls (floor, unreachable)
@@ -411,7 +411,7 @@ def mission_page(
     `World(scenario)`, or `World(scenario, cave=...)` to share a cave already built); its cave,
     team and radio model are used, and its state is overwritten.
     """
-    from caveswarm.viz.mission_figures import MissionReplay, coverage_curve
+    from caveswarm.sim.replay import MissionReplay, coverage_curve
 
     cave = world.cave
     faces.check(len(cave.mesh.faces), "the mission")
@@ -512,7 +512,7 @@ def mission_page(
 
 
 def _times(faces: FaceRecord) -> FaceTimes:
-    from caveswarm.viz.mission_figures import FaceTimes
+    from caveswarm.sim.replay import FaceTimes
 
     return FaceTimes(faces.imaged_t_s, faces.delivered_t_s, faces.exact_times)
 
