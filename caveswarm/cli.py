@@ -10,6 +10,7 @@ from pathlib import Path
 import click
 
 from caveswarm import __version__
+from caveswarm.cave.spec import PRESETS
 from caveswarm.errors import CaveswarmError
 from caveswarm.inputs import check_seed
 from caveswarm.outputs import check_output
@@ -77,7 +78,7 @@ def cli() -> None:
     "preset_name",
     default="paper",
     show_default=True,
-    help="cave preset: paper, earth_analogue, mars_pavonis, moon_marius, kazumura",
+    help=f"cave preset: {', '.join(PRESETS)}",
 )
 @click.option("--seed", type=int, default=0, show_default=True, help="random seed")
 @click.option(

@@ -10,6 +10,7 @@ from typing import Any
 import click
 import numpy as np
 
+from caveswarm.cave.spec import PRESETS
 from caveswarm.errors import ConfigError
 from caveswarm.inputs import check_seed
 
@@ -61,7 +62,7 @@ def _rows(cave: Any, plan: Any) -> list[dict[str, object]]:
     "preset_name",
     default="paper",
     show_default=True,
-    help="Cave preset (paper, earth_analogue, mars_pavonis, moon_marius, kazumura).",
+    help=f"Cave preset ({', '.join(PRESETS)}).",
 )
 @click.option(
     "--length",
