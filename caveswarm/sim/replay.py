@@ -320,11 +320,6 @@ def _tracks(n: int, cave: Cave, moves: list[Move]) -> list[tuple[np.ndarray, np.
 # ---------------------------------------------------------------------------------------------
 # When each face was imaged and delivered
 # ---------------------------------------------------------------------------------------------
-
-
-# ---------------------------------------------------------------------------------------------
-# When each face was imaged and delivered
-# ---------------------------------------------------------------------------------------------
 @dataclass
 class FaceTimes:
     """Per face (F,): first time imaged and first time delivered to Base 0 at the target
