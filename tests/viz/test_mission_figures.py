@@ -48,3 +48,11 @@ def test_coverage_figure_notes_times_from_an_older_estimated_record(with_loss, t
     t = FaceTimes.from_world(with_loss)
     est = FaceTimes(t.imaged_t_s, t.delivered_t_s, exact=False)
     assert mf.coverage_vs_time(with_loss, est, tmp_path / "c.png").stat().st_size > 0
+
+
+def test_every_activity_and_status_of_the_world_has_its_colour():
+    from caveswarm.sim.world import ACTIVITIES, STATUS_NAMES
+    from caveswarm.viz.mission_draw import ACTIVITY_COLOURS, STATUS_STYLE
+
+    assert set(ACTIVITY_COLOURS) == set(ACTIVITIES)
+    assert set(STATUS_STYLE) == set(STATUS_NAMES)
