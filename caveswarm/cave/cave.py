@@ -20,6 +20,7 @@ import trimesh
 from scipy.spatial import cKDTree
 
 from caveswarm import __version__
+from caveswarm.atomic import atomic_write
 from caveswarm.cave.centerline import Passage
 from caveswarm.cave.nearest import face_grid, grid_dist2, grid_nearest, incident_dist2
 from caveswarm.cave.rays import RayCaster
@@ -401,8 +402,9 @@ class Cave:
             "boulders": self.boulders.tolist(),
             "passages": [_passage_to_json(p) for p in self.passages],
         }
-        _atomic_write(path, lambda f: self.mesh.export(f, file_type=path.suffix[1:].lower()))
-        _atomic_write(sidecar, lambda f: f.write(json.dumps(meta).encode()))
+        fmt = path.suffix[1:].lower()
+        atomic_write(path, lambda f: self.mesh.export(f, file_type=fmt), mode="wb")
+        atomic_write(sidecar, lambda f: f.write(json.dumps(meta).encode()), mode="wb")
         return path
 
 
@@ -418,20 +420,6 @@ def _passage_to_json(p: Passage) -> dict[str, object]:
         "parent": p.parent,
         "junction_station_m": p.junction_station_m,
     }
-
-
-def _atomic_write(path: Path, write) -> None:
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    try:
-        with open(tmp, "wb") as f:
-            write(f)
-        os.replace(tmp, path)
-    except OSError as exc:
-        tmp.unlink(missing_ok=True)
-        raise ConfigError("output", str(path), f"cannot be written ({exc.strerror})") from None
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
 
 
 def load_cave(path: str | os.PathLike, ray_backend: str = "auto") -> Cave:

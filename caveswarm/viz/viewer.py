@@ -13,7 +13,7 @@ README) and `viewer.js` inlined, and the data as gzip-compressed typed arrays in
 offline bundle: measured in `benchmarks/bench_viewer.py` (docs/viewer.md has the figures).
 
 What moves comes from the event log (`MissionReplay`); when each face was imaged and delivered
-comes from `FaceTimes`; both live in `mission_figures` and are reused here. Radio links and
+comes from `FaceTimes`; both live in `caveswarm.sim.replay` and are reused here. Radio links and
 routes at each shown time are recomputed by a World of the same scenario that is never
 stepped: its link model, its rock-fall cuts and its routing, fed the replayed positions.
 """
@@ -33,13 +33,14 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from caveswarm import __version__
+from caveswarm.atomic import atomic_write
 from caveswarm.errors import ConfigError
 
 if TYPE_CHECKING:
     from caveswarm.cave import Cave
     from caveswarm.sim.events import EventLog
+    from caveswarm.sim.replay import FaceTimes, MissionReplay
     from caveswarm.sim.world import World
-    from caveswarm.viz.mission_figures import FaceTimes, MissionReplay
 
 PAGE_FILE = "mission.html"
 FACE_FILE = "faces.npz"
@@ -51,7 +52,7 @@ DEFAULT_FRAMES = 240
 # km: 1 km is drawn whole, 5 km (964 k faces) decimated (docs/viewer.md has the figures).
 DISPLAY_FACE_LIMIT = 500_000
 
-# Colours (sRGB). The wall classes are the 2D figures' (mission_figures.COVER_COLOURS).
+# Colours (sRGB). The wall classes are the 2D figures' (mission_draw.COVER_COLOURS).
 COLOURS = {
     "background": "#20232a",
     "other": "#7d7266",  # faces that are not target walls (floor, unreachable)
@@ -114,23 +115,16 @@ class FaceRecord:
 
     def save(self, path: str | os.PathLike) -> Path:
         """Compressed .npz, written to a temporary name and renamed."""
-        path = Path(path)
-        tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}.npz")
-        try:
-            np.savez_compressed(
-                tmp,
-                imaged_t_s=self.imaged_t_s,
-                delivered_t_s=self.delivered_t_s,
-                delivered_res_mm2_per_px=self.delivered_res_mm2_per_px,
-                target=self.target,
-                area_m2=self.area_m2,
-                res_target_mm2_per_px=self.res_target_mm2_per_px,
-                exact_times=self.exact_times,
-            )
-            os.replace(tmp, path)
-        finally:
-            tmp.unlink(missing_ok=True)
-        return path
+        arrays = {
+            "imaged_t_s": self.imaged_t_s,
+            "delivered_t_s": self.delivered_t_s,
+            "delivered_res_mm2_per_px": self.delivered_res_mm2_per_px,
+            "target": self.target,
+            "area_m2": self.area_m2,
+            "res_target_mm2_per_px": self.res_target_mm2_per_px,
+            "exact_times": self.exact_times,
+        }
+        return atomic_write(path, lambda tmp: np.savez_compressed(tmp, **arrays), None)
 
     def check(self, n_faces: int, run_dir: str | os.PathLike) -> None:
         """Refuse a record made for another mesh than the cave's (`n_faces` faces)."""
@@ -417,7 +411,7 @@ def mission_page(
     `World(scenario)`, or `World(scenario, cave=...)` to share a cave already built); its cave,
     team and radio model are used, and its state is overwritten.
     """
-    from caveswarm.viz.mission_figures import MissionReplay, coverage_curve
+    from caveswarm.sim.replay import MissionReplay, coverage_curve
 
     cave = world.cave
     faces.check(len(cave.mesh.faces), "the mission")
@@ -518,7 +512,7 @@ def mission_page(
 
 
 def _times(faces: FaceRecord) -> FaceTimes:
-    from caveswarm.viz.mission_figures import FaceTimes
+    from caveswarm.sim.replay import FaceTimes
 
     return FaceTimes(faces.imaged_t_s, faces.delivered_t_s, faces.exact_times)
 
@@ -550,15 +544,7 @@ def write_page(meta: dict[str, Any], arrays: _Arrays, path: str | os.PathLike) -
     }
     template = (_HERE / "viewer.html").read_text()
     html = re.sub(r"__([A-Z]+)__", lambda m: parts.get(m.group(1), m.group(0)), template)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    try:
-        tmp.write_text(html, encoding="utf-8")
-        os.replace(tmp, path)
-    except OSError as exc:
-        raise ConfigError("output", str(path), f"cannot be written ({exc.strerror})") from None
-    finally:
-        tmp.unlink(missing_ok=True)
-    return path
+    return atomic_write(path, lambda tmp: tmp.write_text(html, encoding="utf-8"), "output")
 
 
 def _html_escape(text: str) -> str:
