@@ -3,7 +3,7 @@
 The world charges every hop exactly (the mesh-checked planner and the rocket equation); a
 policy deciding where to send whom needs a figure before it asks. Here a route of length d is
 flown as ceil(d / leg) equal hops, each the minimum-speed arc under the cave's ceiling
-(`physics.hop.ballistic_min_dv`) with a braking burn that cancels the landing speed (on level
+(`physics.ballistics.ballistic_min_dv`) with a braking burn that cancels the landing speed (on level
 ground, equal to the launch speed), and the summed delta-v is turned into propellant by the
 rocket equation (`physics.rocket`). Routes are measured along the passages (through the
 junction between passages). The estimate leaves out landing errors, mid-course corrections,

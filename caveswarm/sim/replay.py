@@ -28,6 +28,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from caveswarm.cave import Cave
+from caveswarm.physics.ballistics import aim_vz_mps, arc_z_m
 from caveswarm.physics.body import gravity_mps2
 from caveswarm.sim.actions import ACT_NAMES, Act
 from caveswarm.sim.events import EventLog
@@ -258,8 +259,8 @@ def ballistic_path(
         T = max(float(leg_t[k]), 1e-9)
         tt = s[1:] * T
         p = points[k] + seg[k] * s[1:, None]
-        vz = seg[k, 2] / T + 0.5 * g * T
-        p[:, 2] = points[k, 2] + vz * tt - 0.5 * g * tt**2
+        vz = aim_vz_mps(seg[k, 2], T, g)
+        p[:, 2] = arc_z_m(points[k, 2], vz, tt, g)
         paths.append(p)
         times.append(t + tt)
         t += T
