@@ -21,7 +21,8 @@ Seeding: `reset(seed=s)` rebuilds the World with scenario seed `s` (its own name
 streams; no global random state). The cave stays the variant's (generated from the scenario's
 own seed) unless `vary_cave=True`, in which case the cave is generated from `s` too. Caves and a
 pristine World per (scenario, cave seed, options) are cached per process, so a reset costs a
-copy of the World's mutable state, not a cave generation.
+`World.fresh` (new mission state over the template's cave and map geometry), not a cave
+generation.
 """
 
 from __future__ import annotations
@@ -45,8 +46,6 @@ from caveswarm.sim.world import FAILED, STATUS_NAMES, World, WorldOptions, build
 
 _TEMPLATE_CACHE: dict[tuple, tuple[World, sp.CaveBins]] = {}
 _TEMPLATE_CACHE_MAX = 8
-# Coverage-map arrays the World changes; everything else of the map is geometry, shared.
-_COVERAGE_MUTABLE = ("best_res_mm2_per_px", "t_s", "robot")
 
 
 def _template(scenario: Scenario, options: WorldOptions) -> tuple[World, sp.CaveBins]:
@@ -58,26 +57,6 @@ def _template(scenario: Scenario, options: WorldOptions) -> tuple[World, sp.Cave
         world = World(scenario, cave=build_cave(scenario), options=options)
         _TEMPLATE_CACHE[key] = (world, sp.CaveBins.build(world))
     return _TEMPLATE_CACHE[key]
-
-
-def fresh_world(template: World, seed: int) -> World:
-    """A World in its initial state, as `World(scenario with seed, cave=template.cave)` builds
-    it, without rebuilding the coverage map: a copy of the template's mutable state sharing the
-    cave, the map's geometry and the hop-plan memo, reseeded (`World.reseed`, as
-    `World.__init__` ends; tests check the two agree)."""
-    cov = template.coverage
-    memo: dict[int, Any] = {id(template.cave): template.cave}
-    for v in vars(template.cave).values():
-        memo[id(v)] = v
-    for k, v in vars(cov).items():
-        if k not in _COVERAGE_MUTABLE:
-            memo[id(v)] = v
-    # Hop plans depend on the cave, the robot and the start and target only: episodes share
-    # the template's memo (a new episode's first hops are the last one's).
-    memo[id(template.plan_memo)] = template.plan_memo
-    world = copy.deepcopy(template, memo)
-    world.reseed(seed)
-    return world
 
 
 def resolve_scenario(scenario: Scenario | str, overrides: dict[str, Any] | None) -> Scenario:
@@ -193,7 +172,7 @@ class CaveswarmParallelEnv(ParallelEnv):
         if self.vary_cave and world_seed != scenario.seed:
             scenario = scenario.model_copy(update={"seed": world_seed})
         template, bins = _template(scenario, self.world_options)
-        self.world = fresh_world(template, world_seed)
+        self.world = template.fresh(world_seed)
         self.observer = sp.Observer(
             self.world, self.hold_s, float(sp.HOP_DELTA_M.max()), self.exact_masks, bins
         )

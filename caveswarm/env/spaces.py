@@ -400,7 +400,7 @@ class Observer:
 
     def _plan_ahead(self, world: World, in_flight: np.ndarray) -> None:
         """Queue the hop actions of the robots in flight, at their landing, with the World
-        (`World.plan_ahead`), and keep their targets. When such a robot lands, `refresh`
+        (`HopPlanner.plan_ahead`), and keep their targets. When such a robot lands, `refresh`
         finds the same station (and, if no bin opened or closed meanwhile, the same
         frontier), so its mask is planned in a batch with others, not in a call of its own.
         `in_flight`: (N,) bool, the active robots that are busy (`masks` has them at hand)."""
@@ -420,7 +420,7 @@ class Observer:
             self._hop_memo[i] = (_targets_key(station, passage, frontier, r), targets[r])
         flat = targets.reshape(-1, 3)
         ok = np.isfinite(flat).all(axis=1)
-        world.plan_ahead(np.repeat(land, 7, axis=0)[ok], flat[ok],
+        world.planner.plan_ahead(np.repeat(land, 7, axis=0)[ok], flat[ok],
                          np.repeat(world.usable_fuel(rows), 7)[ok])  # fmt: skip
 
     def masks(self, world: World) -> tuple[np.ndarray, np.ndarray]:

@@ -694,6 +694,19 @@ class CoverageMap:
         grid[grid == -np.inf] = np.nan
         return s_edges, a_edges, grid
 
+    def fresh(self) -> CoverageMap:
+        """A map of the same cave with nothing seen, as the constructor with the same arguments
+        builds it, without rebuilding the geometry: the faces, their KD-tree and the lazily
+        built wall and panorama tables are shared (nothing writes them); what captures write
+        (`best_res_mm2_per_px`, `t_s`, `robot`, the fields `reset` clears) is the new map's own."""
+        new = object.__new__(type(self))
+        new.__dict__.update(vars(self))
+        new.best_res_mm2_per_px = self.best_res_mm2_per_px.copy()
+        new.t_s = self.t_s.copy()
+        new.robot = self.robot.copy()
+        new.reset()
+        return new
+
 
 def face_edge_limit_m(camera: CameraModel, max_res_mm2_per_px: float) -> float:
     """Longest face edge a coverage map at `max_res_mm2_per_px` accepts, m: `MAX_EDGE_OF_RANGE`

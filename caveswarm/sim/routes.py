@@ -103,3 +103,19 @@ def route(cave: Cave, start: np.ndarray, goal: np.ndarray, max_hop_m: float,
     if np.linalg.norm(here - goal) > 1e-9:
         points.append(np.asarray(goal, np.float64))
     return np.array(points).reshape(-1, 3)
+
+
+def order_legs(cave: Cave, pos: np.ndarray, target: np.ndarray, travel: np.ndarray,
+               max_hop_m: float, radius_m: float
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[int]]:
+    """The legs of R orders from `pos` (R, 3) to `target` (R, 3): a hop is one leg, a travel
+    (`travel` True) its `route`. Returns the legs' starts and ends (L, 3), the order (row) of
+    each leg (L,) and the number of legs of each order."""
+    if not travel.any():  # hops only (the usual order): one leg each, from where it stands
+        return pos, target, np.arange(len(pos)), [1] * len(pos)
+    legs = [route(cave, p, t, max_hop_m, radius_m) if tr else t[None]
+            for p, t, tr in zip(pos, target, travel, strict=True)]  # fmt: skip
+    n_legs = [len(x) for x in legs]
+    starts = np.concatenate([np.vstack([p[None], leg[:-1]]) for p, leg in zip(pos, legs,
+                                                                          strict=True)])
+    return starts, np.concatenate(legs), np.repeat(np.arange(len(pos)), n_legs), n_legs

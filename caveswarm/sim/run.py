@@ -18,8 +18,6 @@ def run_world(world: World, policy, progress=None, max_steps: int = 10_000_000) 
             progress(world)
         idle = (world.free | (world.status == FAILED)).all() and world.deliverable_bytes() == 0
         if policy.finished and idle and not world.done:
-            world.done, world.outcome = True, "plan_done"
-            world.log.add(world.t, -1, "mission", "plan_done",
-                          delivered_fraction=world.delivered_fraction)
+            world.end("plan_done")
     world.steps = steps
     return world

@@ -14,47 +14,45 @@ Only data that reaches Base 0 counts as mapped.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields, replace
 from itertools import accumulate
 
 import numpy as np
 
-from caveswarm.cave import Cave, generate, load_cave
+from caveswarm.cave import Cave
 from caveswarm.config import Scenario
-from caveswarm.errors import CaveswarmError, ConfigError
+from caveswarm.errors import CaveswarmError
 from caveswarm.mapping.camera import SphereXRig
 from caveswarm.mapping.coverage import CoverageMap
-from caveswarm.physics.body import MassBudget, SphereX, gravity_mps2
+from caveswarm.physics.body import gravity_mps2
 from caveswarm.physics.hop import HopPlan, skylight_ascent, skylight_descent
 from caveswarm.physics.mobility import get_mobility
 from caveswarm.radio.links import LosCache, make_link_model
 from caveswarm.radio.network import Transport, routes_to_base, same_graph
-from caveswarm.radio.relays import plan_relays
 from caveswarm.sim.actions import ACT_NAMES, Act, Actions, kind_in
+from caveswarm.sim.activity import (
+    ACTIVE,
+    ACTIVITIES,
+    ACTIVITY_BY_STATE,
+    FAILED,
+    STATUS_NAMES,  # noqa: F401 (imported from here by the env and the CLI)
+    STOWED,
+)
+from caveswarm.sim.build import (
+    WorldOptions,
+    build_cave,
+    build_robot,
+    mappable_faces,
+    rest_lattice,
+    team_size,
+)
 from caveswarm.sim.events import MISSION, EventLog
 from caveswarm.sim.faults import draw_faults
-from caveswarm.sim.reach import faces_seen_from, resting_lattice
-from caveswarm.sim.routes import route
+from caveswarm.sim.places import at_foot, foot_position, passage_tangent
+from caveswarm.sim.planner import HopPlanner, legs_flown, subset_plan
+from caveswarm.sim.rockfalls import crosses_rockfall, cut_links
+from caveswarm.sim.routes import order_legs
+from caveswarm.sim.summary import mission_summary
 
-STOWED, ACTIVE, FAILED = 0, 1, 2
-STATUS_NAMES = ("stowed", "active", "failed")
-# What each robot is doing, for the time accounting (index into World.time_in_s columns).
-ACTIVITIES = ("waiting", "idle", "holding", "hopping", "imaging", "descending", "ascending",
-              "failed")
-# Activity of a busy robot by its action kind (index = Act value); idle otherwise.
-_ACTIVITY_OF = np.ones(max(a.value for a in Act) + 1, np.int64)
-for _act, _activity in ((Act.HOLD, 2), (Act.HOP, 3), (Act.TRAVEL, 3), (Act.PANORAMA, 4),
-                        (Act.DESCEND, 5), (Act.ASCEND, 6)):
-    _ACTIVITY_OF[_act] = _activity
-# Activity by (status, busy, action kind + 1), so the time accounting is one lookup: failed
-# robots are "failed", busy ones do their action's activity, free ones wait on the surface
-# (stowed) or idle below.
-_ACTIVITY_BY_STATE = np.empty((3, 2, len(_ACTIVITY_OF) + 1), np.int64)
-_ACTIVITY_BY_STATE[:, 0] = 1
-_ACTIVITY_BY_STATE[STOWED, 0] = 0
-_ACTIVITY_BY_STATE[:, 1, 0] = _ACTIVITY_OF[0]  # Act.NONE counts as IDLE
-_ACTIVITY_BY_STATE[:, 1, 1:] = _ACTIVITY_OF
-_ACTIVITY_BY_STATE[FAILED] = ACTIVITIES.index("failed")
 _EPS_S = 1e-9
 # Action kinds as plain ints for array work and loops: numpy compares with an IntEnum member
 # (or a numpy integer with one) tens of times slower than with an int.
@@ -65,40 +63,6 @@ _NONE, _HOP, _TRAVEL = int(Act.NONE), int(Act.HOP), int(Act.TRAVEL)
 _MOVES = kind_in(np.arange(-1, max(a.value for a in Act) + 1), Act.HOP, Act.TRAVEL, Act.DESCEND,
                  Act.ASCEND)
 _STREAMS = ("hops", "faults", "radio", "policy")
-_PLAN_MEMO = 4096  # hop plans remembered (about 1 kB each)
-_PLAN_MEMO_BATCH = 256  # larger batches (a team's travels) are planned without the memo
-
-
-@dataclass(frozen=True)
-class WorldOptions:
-    """Clock settings (s). `tick_s` switches to a fixed tick (for RL); `transport_step_s` is the
-    longest interval the radio is advanced in one go, which is also the resolution of the
-    delivery time; `idle_tick_s` is how far the clock moves when no robot is busy."""
-
-    tick_s: float | None = None
-    transport_step_s: float = 5.0
-    idle_tick_s: float = 10.0
-    descent_mode: str = "drop_and_brake"
-    mid_course: bool = True
-    travel_hop_m: float = 30.0
-
-
-def build_cave(scenario: Scenario) -> Cave:
-    """The scenario's cave: loaded from `cave.file`, or generated from its spec and seed."""
-    if scenario.cave.file:
-        return load_cave(scenario.cave.file)
-    return generate(scenario.cave.spec(), scenario.seed)
-
-
-def team_size(scenario: Scenario, cave: Cave) -> int:
-    """Robots of the scenario, bases included: the number given, or (auto) the relay chain the
-    cave needs at the radio's range plus one explorer beyond the last relay."""
-    n = scenario.team.n_robots
-    if n == "auto":
-        n = plan_relays(cave, range_m=scenario.radio.range_m).n_robots
-    if n < 3:
-        raise ConfigError("team.n_robots", n, "must be >= 3 (Base 0, Base 1 and one mobile robot)")
-    return int(n)
 
 
 class World:
@@ -111,16 +75,55 @@ class World:
         self.cave = cave if cave is not None else build_cave(scenario)
         self.g = gravity_mps2(self.cave.spec.body)
         team = scenario.team
-        try:
-            self.robot = SphereX(budget=MassBudget(**team.budget), propellant=team.propellant,
-                                 propellant_kg=team.propellant_kg, **team.robot)
-        except TypeError as exc:
-            raise ConfigError("team.robot", sorted(team.robot), f"unknown field ({exc})") from None
+        self.robot = build_robot(team)
         self.mobility = get_mobility(team.mobility)  # how hops fly and land
         self.hop_config = self.mobility.hop_config
         self.n_total = team_size(scenario, self.cave)
-        n = self.n = self.n_total - 2
+        self.n = self.n_total - 2
+        self.fuel_limited = team.propellant_limit
+        cam = scenario.camera
+        self.rig = SphereXRig(compression_ratio=cam.compression)
+        self.res_target = scenario.mission.resolution_mm2_per_px
+        # The map of what has been imaged (its geometry is shared by `fresh` worlds), the
+        # resting places for panoramas and the target wall.
+        self.coverage = CoverageMap(self.cave, self.rig, cam.criterion,
+                                    max_res_mm2_per_px=self.res_target)
+        self.rest_points, self.rest_tangents = rest_lattice(self.cave, self.coverage,
+                                                            self.robot.radius_m)
+        self.target_mask = self.coverage.wall_mask() & mappable_faces(self.cave, self.coverage,
+                                                                      self.robot.radius_m)
+        self.target_area_m2 = float(self.coverage.area_m2[self.target_mask].sum())
+        for shared in (self.rest_points, self.rest_tangents, self.target_mask):
+            shared.flags.writeable = False  # shared by `fresh` worlds
+        # Hop plans, memoised (worlds of one cave and robot may share the memo).
+        self.planner = HopPlanner(self.mobility, self.cave, self.robot, self.g, self.hop_config)
+        self._initial_state()
+        self.reseed(scenario.seed)
 
+    # What `fresh` worlds share: set once in `__init__`, never changed by a mission (besides
+    # these, a fresh world gets the map's geometry and the planner's memo, not their state).
+    _SHARED = ("scenario", "options", "cave", "g", "robot", "mobility", "hop_config", "n_total",
+               "n", "fuel_limited", "rig", "res_target", "rest_points", "rest_tangents",
+               "target_mask", "target_area_m2")
+
+    def fresh(self, seed: int | None = None) -> World:
+        """A World at the start of its mission, seeded `seed` (default: the scenario's): what
+        `World(scenario with that seed, cave=self.cave, options)` builds, without rebuilding
+        the coverage map's geometry. It shares with this world only `_SHARED`, the map's
+        geometry (`CoverageMap.fresh`) and the hop-plan memo (`HopPlanner.sharing_memo`);
+        every piece of mission state is built anew by `_initial_state`."""
+        new = object.__new__(type(self))
+        for k in self._SHARED:
+            setattr(new, k, getattr(self, k))
+        new.coverage = self.coverage.fresh()
+        new.planner = self.planner.sharing_memo()
+        new._initial_state()
+        new.reseed(self.scenario.seed if seed is None else seed)
+        return new
+
+    def _initial_state(self) -> None:
+        """Everything a mission changes, as it is at the start (`__init__` and `fresh`)."""
+        n = self.n
         # Robot state (structure of arrays): everyone starts stowed at Base 0 on the rim.
         self.t = 0.0
         self.pos = np.tile(self.cave.base0, (n, 1))
@@ -137,12 +140,10 @@ class World:
         self.last_refusal = [""] * n
         self._hard: dict[int, bool] = {}  # hops in flight that will land hard
         self.last_delivery_s = 0.0
-        self.fuel_limited = team.propellant_limit
         self.log = EventLog()
 
         # Radio (the link model is made with the random streams, in `reseed`).
-        radio = scenario.radio
-        self.transport = Transport(self.n_total, radio.buffer_bytes, base=0)
+        self.transport = Transport(self.n_total, self.scenario.radio.buffer_bytes, base=0)
         self._links = None
         self._routes = None
         self._links_dirty = True
@@ -152,18 +153,7 @@ class World:
         self._n_delivered_rows = 0
 
         # Mapping: what has been imaged, and what of it has been delivered to Base 0.
-        cam = scenario.camera
-        self.rig = SphereXRig(compression_ratio=cam.compression)
-        mission = scenario.mission
-        self.res_target = mission.resolution_mm2_per_px
-        self.coverage = CoverageMap(self.cave, self.rig, cam.criterion,
-                                    max_res_mm2_per_px=self.res_target)
         self.delivered_res = np.full(self.coverage.n_faces, np.inf)
-        self.rest_points, self.rest_tangents = rest_lattice(self.cave, self.coverage,
-                                                            self.robot.radius_m)
-        self.target_mask = self.coverage.wall_mask() & mappable_faces(self.cave, self.coverage,
-                                                                      self.robot.radius_m)
-        self.target_area_m2 = float(self.coverage.area_m2[self.target_mask].sum())
         self.delivered_fraction = 0.0
         self.delivered_area_m2 = 0.0
         # Faces imaged at the target resolution (best_res <= res_target), kept up to date by
@@ -171,14 +161,9 @@ class World:
         # learn whether anything crossed the resolution without a pass over every face.
         self.imaged = self.coverage.best_res_mm2_per_px <= self.res_target
         self.imaged_updates = 0
-
         self._rock_closed: list[tuple[int, float]] = []
-        # Hop plans by (start, target, propellant): worlds of one cave and robot may share it.
-        self.plan_memo: dict[bytes, np.ndarray] = {}
-        self._ahead: dict[bytes, np.ndarray] = {}  # hops to plan with the next batch (plan_ahead)
         self.done = False
         self.outcome = ""
-        self.reseed(scenario.seed)
 
     def reseed(self, seed: int) -> None:
         """Derive everything random from `seed`: the independent streams (hops, faults, radio,
@@ -214,7 +199,7 @@ class World:
             alive = np.concatenate([[True, True], self.radio_ok & (self.status != FAILED)])
             links = self.link_model(self.node_positions, self.cave, alive=alive,
                                     los_cache=self._los_cache)
-            links = self._cut_by_rockfalls(links)
+            links = cut_links(links, self.node_positions, self.cave, self._rock_closed)
             # Fewest-hop routes depend on the link graph alone (the bases never fail): a move
             # that made or broke no link keeps them.
             if self._routes is None or not same_graph(links, self._links):
@@ -242,14 +227,7 @@ class World:
 
     def tangent_at(self, points: np.ndarray) -> np.ndarray:
         """Unit passage tangent (N,3) of the passage nearest each point."""
-        station, _, passage = self.cave.locate(points)
-        out = np.zeros((len(points), 3))
-        for k in np.unique(passage):
-            sel = passage == k
-            p = self.cave.passages[int(k)]
-            i = np.clip(np.searchsorted(p.station_m, station[sel]), 0, len(p.station_m) - 1)
-            out[sel] = p.tangent[i]
-        return out
+        return passage_tangent(self.cave, points)
 
     def connected(self) -> np.ndarray:
         """Mobile robots with a radio route to Base 0 (N,)."""
@@ -267,6 +245,13 @@ class World:
             self._start(actions)
         self._advance(self._next_time())
         return self.log.events[first:]
+
+    def end(self, outcome: str, t_s: float | None = None) -> None:
+        """End the mission with `outcome` ("complete", "time_limit", or a driver's own, such
+        as run_world's "plan_done"), logged at `t_s` (default: now); `step` refuses after."""
+        self.done, self.outcome = True, outcome
+        self.log.add(self.t if t_s is None else t_s, MISSION, "mission", outcome,
+                     delivered_fraction=self.delivered_fraction)  # fmt: skip
 
     def _next_time(self) -> float:
         t = self.t
@@ -291,16 +276,14 @@ class World:
         t_end = self._move_data(t0, t_next)
         dt = t_end - t0
         busy = self.busy_until > t0 + _EPS_S
-        activity = _ACTIVITY_BY_STATE[self.status, busy.view(np.int8), self.action + 1]
+        activity = ACTIVITY_BY_STATE[self.status, busy.view(np.int8), self.action + 1]
         self.time_in_s[np.arange(self.n), activity] += dt  # one cell per robot
         self.t = t_end
         if not self.done:
             self._finish_actions(t_end)
             self._apply_faults(t_end)
             if t_end >= self.scenario.mission.time_limit_s - _EPS_S:
-                self.done, self.outcome = True, "time_limit"
-                self.log.add(t_end, MISSION, "mission", "time_limit",
-                             delivered_fraction=self.delivered_fraction)
+                self.end("time_limit")
 
     # -- starting actions ------------------------------------------------------------------
     def _start(self, actions: Actions) -> None:
@@ -332,7 +315,7 @@ class World:
             if int(k) not in by_kind:
                 continue
             idx = np.array(by_kind[int(k)], np.int64)
-            ok_place = stowed[idx] if want else ~stowed[idx] & self._at_foot(idx)
+            ok_place = stowed[idx] if want else ~stowed[idx] & at_foot(self.cave, self.pos[idx])
             mode = self.options.descent_mode if want else "burn_coast"
             cost = fn(np.full(idx.size, depth), self.g, fuel_kg=self.usable_fuel(idx),
                       robot=self.robot, mode=mode)
@@ -344,7 +327,8 @@ class World:
                     refuse(i, k, "not enough propellant")
                 else:
                     self.fuel_kg[i] -= cost["propellant_kg"][j]
-                    self.pending_pos[i] = self._foot_position(i) if want else self.cave.base0
+                    self.pending_pos[i] = foot_position(self.cave, self.robot.radius_m, i) \
+                        if want else self.cave.base0
                     self._begin(i, k, float(cost["t_s"][j]),
                                 propellant_kg=float(cost["propellant_kg"][j]))
 
@@ -369,28 +353,17 @@ class World:
             idx, target, travel = idx[keep], target[keep], travel[keep]
         if idx.size == 0:
             return
-        if travel.any():
-            legs = [route(self.cave, self.pos[i], target[j], self.options.travel_hop_m,
-                          self.robot.radius_m) if travel[j] else target[j][None]
-                    for j, i in enumerate(idx)]
-            n_legs = [len(x) for x in legs]
-            owner = np.repeat(np.arange(idx.size), n_legs)  # the robot row of each leg
-            ends = np.concatenate(legs)
-            starts = np.concatenate([np.vstack([self.pos[i][None], leg[:-1]])
-                                     for i, leg in zip(idx, legs, strict=True)])
-        else:  # hops only (the usual order): one leg each, from where the robot stands
-            n_legs = [1] * idx.size
-            owner = np.arange(idx.size)
-            ends, starts = target, self.pos[idx]
+        starts, ends, owner, n_legs = order_legs(self.cave, self.pos[idx], target, travel,
+                                                 self.options.travel_hop_m, self.robot.radius_m)
         first = list(accumulate(n_legs, initial=0))[:-1]  # first leg of each robot row
         fuel = self.usable_fuel(idx)
         plan = self.plan_hops(starts, ends, fuel[owner])
-        ok_leg = plan.feasible & ~self._crosses_rockfall(starts, ends)
+        ok_leg = plan.feasible & ~crosses_rockfall(self.cave, self._rock_closed, starts, ends)
         spent = np.where(ok_leg, plan.propellant_kg, np.inf)
         flown = []  # (robot row, number of legs flown)
         rows, last = [], []  # the legs flown, and the last leg of each robot that flies
         for j, (lo, n) in enumerate(zip(first, n_legs, strict=True)):
-            k = self._legs_flown(ok_leg[lo:lo + n], spent[lo:lo + n], fuel[j])
+            k = legs_flown(ok_leg[lo:lo + n], spent[lo:lo + n], fuel[j], self.fuel_limited)
             if k == 0:
                 reason = int(plan.reason[lo])
                 why = plan.reason_names()[lo].lower() if reason else \
@@ -407,7 +380,7 @@ class World:
         if not flown:
             return
         rows = np.array(rows, np.int64)
-        flown_plan = plan if rows.size == len(ends) else _subset_plan(plan, rows)
+        flown_plan = plan if rows.size == len(ends) else subset_plan(plan, rows)
         out = self.mobility.execute(flown_plan, self.rng["hops"], self.g,
                                     fuel_kg=fuel[owner[rows]], robot=self.robot,
                                     mid_course=self.options.mid_course, config=self.hop_config,
@@ -442,63 +415,9 @@ class World:
             self._begin(i, kind, dur, propellant_kg=prop, target=target[j],
                         hard=hard_l[start - 1], **extra)
 
-    def _legs_flown(self, ok: np.ndarray, spent: np.ndarray, fuel_kg: float) -> int:
-        """How many of a route's legs are flown: the leading legs that can be flown and (with
-        the propellant limit) whose running propellant the robot can afford."""
-        if ok.size == 1:  # a lone hop: no running sums to take
-            return int(bool(ok[0]) and (not self.fuel_limited or spent[0] <= fuel_kg + 1e-12))
-        good = np.cumprod(ok).astype(bool)
-        if self.fuel_limited:
-            good &= np.cumsum(spent) <= fuel_kg + 1e-12
-        return int(good.sum())
-
     def plan_hops(self, starts: np.ndarray, ends: np.ndarray, fuel_kg: np.ndarray) -> HopPlan:
-        """Mesh-checked hops (`physics.hop.plan_hops`) in this cave with this robot, memoised
-        by (start, target, propellant). The planner is deterministic and plans each row on its
-        own, so a hop asked about twice (an env's action mask, then the order itself) is
-        planned once with bit-identical results. Only small batches (what a step of a few
-        free robots asks) go through the memo; it holds packed rows (`HopPlan.packed`), at most
-        _PLAN_MEMO, and is dropped when full. Hops queued by `plan_ahead` are planned in the
-        same batch as the first ones the memo lacks."""
-        fuel_kg = np.asarray(fuel_kg, np.float64)
-        if len(starts) == 0 or len(starts) > _PLAN_MEMO_BATCH:
-            return self.mobility.plan(self.cave, starts, ends, fuel_kg=fuel_kg,
-                                      robot=self.robot, g=self.g, config=self.hop_config)
-        # (K, 7): the memo's keys (concatenate: column_stack's own steps, without its overhead)
-        asked = np.concatenate((starts, ends, fuel_kg.reshape(-1, 1)), axis=1)
-        keys = [row.tobytes() for row in asked]
-        rows = [self.plan_memo.get(k) for k in keys]
-        # A hop asked twice in one batch is planned once.
-        miss = {k: a for k, a, row in zip(keys, asked, rows, strict=True) if row is None}
-        if miss:
-            miss.update((k, a) for k, a in self._ahead.items() if k not in self.plan_memo)
-            self._ahead.clear()
-            todo = np.stack(list(miss.values()))
-            a, b, f = (np.ascontiguousarray(todo[:, c]) for c in (slice(0, 3), slice(3, 6), 6))
-            new = self.mobility.plan(self.cave, a, b, fuel_kg=f, robot=self.robot, g=self.g,
-                                     config=self.hop_config)
-            if len(self.plan_memo) + len(miss) > _PLAN_MEMO:
-                self.plan_memo.clear()
-            # Rows of one small array per batch (at most 2 _PLAN_MEMO_BATCH rows of 160 B).
-            for k, row in zip(miss, new.packed(), strict=True):
-                self.plan_memo[k] = row
-            rows = [self.plan_memo[k] if row is None else row
-                    for k, row in zip(keys, rows, strict=True)]
-        return HopPlan.unpacked(np.array(rows))  # a fresh (K, 20) array, as np.stack makes
-
-    def plan_ahead(self, starts: np.ndarray, ends: np.ndarray, fuel_kg: np.ndarray) -> None:
-        """Queue hops likely to be asked soon (an env's masks at the landing of a robot in
-        flight): `plan_hops` plans them with the next hops its memo lacks, in one batch, so
-        the planner's fixed cost per call is shared. Only what the memo holds changes, never
-        a result. At most _PLAN_MEMO_BATCH hops wait; more are left to be planned when asked."""
-        fuel = np.asarray(fuel_kg, np.float64).reshape(-1, 1)
-        asked = np.concatenate((starts, ends, fuel), axis=1)  # np.column_stack's own steps
-        for a in asked:
-            if len(self._ahead) >= _PLAN_MEMO_BATCH:
-                break
-            k = a.tobytes()
-            if k not in self.plan_memo:
-                self._ahead[k] = a
+        """Mesh-checked hops in this cave with this robot (`HopPlanner.plan`: memoised)."""
+        return self.planner.plan(starts, ends, fuel_kg)
 
     def hops_feasible(self, robots: np.ndarray, targets: np.ndarray) -> np.ndarray:
         """Would a hop of each of `robots` to its row of `targets` be accepted now? The checks
@@ -513,7 +432,7 @@ class World:
         starts, ends = self.pos[asking], targets[rows]
         fuel = self.usable_fuel(asking)
         plan = self.plan_hops(starts, ends, fuel)
-        good = plan.feasible & ~self._crosses_rockfall(starts, ends)
+        good = plan.feasible & ~crosses_rockfall(self.cave, self._rock_closed, starts, ends)
         if self.fuel_limited:
             good &= plan.propellant_kg <= fuel + 1e-12
         ok[rows] = good
@@ -599,10 +518,9 @@ class World:
         for j, i in enumerate(robots):
             faces = res.improved[by == i]
             vals = self.coverage.best_res_mm2_per_px[faces]
-            sel = faces
             if ids[j] >= 0:
                 self.messages[int(ids[j])] = (int(n_bytes[j]), faces, vals)
-            self.log.add(self.t, i, "panorama", "done", faces_improved=int(sel.size),
+            self.log.add(self.t, i, "panorama", "done", faces_improved=int(faces.size),
                          bytes=int(n_bytes[j]), queued=bool(ids[j] >= 0))
 
     # -- radio -----------------------------------------------------------------------------
@@ -620,9 +538,7 @@ class World:
                 if delivered:
                     self.last_delivery_s = t + dt
                 if delivered and self._account_deliveries() and self._mission_complete():
-                    self.done, self.outcome = True, "complete"
-                    self.log.add(t + dt, MISSION, "mission", "complete",
-                                 delivered_fraction=self.delivered_fraction)
+                    self.end("complete", t + dt)
                     return t + dt
             t += dt
         return t1
@@ -675,105 +591,11 @@ class World:
         self._links_dirty = True
         self.log.add(t, i, "robot", "failed", reason=why)
 
-    def _crosses_rockfall(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        out = np.zeros(len(a), bool)
-        if not self._rock_closed:
-            return out
-        sa, _, pa = self.cave.locate(a)
-        sb, _, pb = self.cave.locate(b)
-        for passage, station in self._rock_closed:
-            out |= ((pa == passage) | (pb == passage)) & \
-                   ((np.minimum(sa, sb) <= station) & (np.maximum(sa, sb) >= station))
-        return out
-
-    def _cut_by_rockfalls(self, links):
-        if not self._rock_closed or links.n_links == 0:
-            return links
-        pos = self.node_positions
-        cut = self._crosses_rockfall(pos[links.pairs[:, 0]], pos[links.pairs[:, 1]])
-        if not cut.any():
-            return links
-        keep = ~cut
-        return type(links)(links.n_nodes, links.pairs[keep], links.dist_m[keep], links.los[keep],
-                           links.quality[keep], links.rate_bps[keep],
-                           links.snr_db[keep] if links.snr_db.size else links.snr_db)
-
-    # -- places ----------------------------------------------------------------------------
-    def _foot_position(self, i: int) -> np.ndarray:
-        """Where robot i lands at the foot of the shaft: spread on a ring around Base 1 so
-        robots do not stack."""
-        r = 0.5 * min(self.cave.spec.skylight_radius_m, 0.5 * self.cave.spec.width_m)
-        a = 2.0 * math.pi * (i % 8) / 8.0
-        xy = self.cave.base1[:2] + r * np.array([math.cos(a), math.sin(a)])
-        z = self.cave.floor_z(xy[None])[0]
-        if not np.isfinite(z):
-            return self.cave.base1.copy()
-        return np.array([xy[0], xy[1], z + self.robot.radius_m])
-
-    def _at_foot(self, idx: np.ndarray) -> np.ndarray:
-        d = np.linalg.norm(self.pos[idx, :2] - self.cave.base1[:2], axis=1)
-        return d <= self.cave.spec.skylight_radius_m
-
     # -- summary ---------------------------------------------------------------------------
     def summary(self) -> dict[str, float]:
-        """Headline figures of the mission so far."""
-        ledger = self.transport.ledger()
-        panoramas = self.log.select(action="panorama", outcome="done")
-        return {
-            "time_s": self.t,
-            "outcome": self.outcome or "running",
-            "robots": self.n_total,
-            "mobile_robots": self.n,
-            "failed": int((self.status == FAILED).sum()),
-            "delivered_fraction": self.delivered_fraction,
-            "imaged_fraction": float(self.coverage.fraction_mapped(self.res_target,
-                                                                   self.target_mask)),
-            "fuel_used_kg": float(self.robot.propellant_kg * self.n - self.fuel_kg.sum()),
-            "fuel_shortfall_kg": float(np.maximum(-self.fuel_kg, 0.0).sum()),
-            "robots_short_of_fuel": int((self.fuel_kg < 0).sum()),
-            "max_fuel_used_kg": float((self.robot.propellant_kg - self.fuel_kg).max()),
-            "last_delivery_s": self.last_delivery_s,
-            # When the mapping was done: the goal reached, or else the last image home.
-            "map_time_s": self.t if self.outcome == "complete" else self.last_delivery_s,
-            "bytes_generated": int(ledger["generated"]),
-            "bytes_delivered": int(ledger["delivered"]),
-            "bytes_dropped": int(sum(ledger["dropped"].values())),
-            "bytes_buffered": int(ledger["buffered"]),
-            "panoramas": len(panoramas),
-            "last_image_s": max((e.t_s for e in panoramas), default=0.0),
-            "hops": len(self.log.select(action="hop", outcome="started"))
-            + sum(e.detail["legs"] for e in self.log.select(action="travel", outcome="started")),
-            "hard_landings": self.hard_landings,
-        }
+        """Headline figures of the mission so far (`sim.summary.mission_summary`)."""
+        return mission_summary(self)
 
     def time_breakdown(self) -> dict[str, float]:
         """Robot-seconds spent in each activity, summed over the team."""
         return {a: float(self.time_in_s[:, k].sum()) for k, a in enumerate(ACTIVITIES)}
-
-
-def mappable_faces(cave: Cave, coverage: CoverageMap, radius_m: float) -> np.ndarray:
-    """Faces the rig could image at the target resolution from some resting place on the floor.
-
-    The mission's coverage goal is a fraction of these: a wall farther than the camera range
-    from every resting place, or outside every field of view from them, cannot be imaged at
-    that resolution at all (in the paper's 4 m x 3 m tube at 5 mm^2/px the crown of the roof is
-    such a wall). Geometry only (`sim.reach`); occlusion is left to the real images.
-    """
-    reach = coverage._range_m()
-    pts, tangents = rest_lattice(cave, coverage, radius_m)
-    mask = np.zeros(coverage.n_faces, bool)
-    mask[faces_seen_from(coverage.rig, reach, pts, tangents, coverage.centroids)] = True
-    return mask
-
-
-def rest_lattice(cave: Cave, coverage: CoverageMap, radius_m: float
-                 ) -> tuple[np.ndarray, np.ndarray]:
-    """The resting places considered for panoramas: stations half the camera range apart (at
-    most 2 m), five lateral offsets across the floor."""
-    step = float(np.clip(coverage._range_m() / 2.0, 0.25, 2.0))
-    return resting_lattice(cave, radius_m, step, offsets_frac=(-1.0, -0.5, 0.0, 0.5, 1.0))
-
-
-def _subset_plan(plan, sel: np.ndarray):
-    """Rows `sel` of a HopPlan (all its arrays share the first axis)."""
-    return replace(plan, **{f.name: getattr(plan, f.name)[sel] for f in fields(plan)})

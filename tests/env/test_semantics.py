@@ -4,6 +4,8 @@ policies giving the same mission through the env as through `run_world`."""
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -11,7 +13,7 @@ from hypothesis import strategies as st
 
 from caveswarm.env import parallel_env
 from caveswarm.env import spaces as sp
-from caveswarm.env.parallel import _template, fresh_world
+from caveswarm.env.parallel import _template
 from caveswarm.errors import ConfigError
 from caveswarm.policies.bucket_brigade import BucketBrigade
 from caveswarm.policies.random import RandomTeam
@@ -94,7 +96,7 @@ def test_agents_leave_exactly_on_failure():
 
 def _probe(world, robot, kind, target=None):
     """Start one order on a copy of the world: 'started' or 'refused' from its event log."""
-    w = fresh_world(world, world.scenario.seed)
+    w = copy.deepcopy(world, {id(world.cave): world.cave})
     orders = Actions.none(w.n).set(robot, kind, target)
     events = w.step(orders)
     out = [e.outcome for e in events if e.robot == robot and e.outcome in ("started", "refused")]
