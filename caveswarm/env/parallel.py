@@ -39,23 +39,24 @@ from pettingzoo import ParallelEnv
 from caveswarm.config import Scenario
 from caveswarm.env import spaces as sp
 from caveswarm.env import validate
+from caveswarm.env.observer import CaveBins, Observer
 from caveswarm.env.rewards import REWARD_TERMS, RewardConfig, RewardTracker, disconnected_count
 from caveswarm.errors import ConfigError
 from caveswarm.sim.actions import Actions
 from caveswarm.sim.world import FAILED, STATUS_NAMES, World, WorldOptions, build_cave
 
-_TEMPLATE_CACHE: dict[tuple, tuple[World, sp.CaveBins]] = {}
+_TEMPLATE_CACHE: dict[tuple, tuple[World, CaveBins]] = {}
 _TEMPLATE_CACHE_MAX = 8
 
 
-def _template(scenario: Scenario, options: WorldOptions) -> tuple[World, sp.CaveBins]:
+def _template(scenario: Scenario, options: WorldOptions) -> tuple[World, CaveBins]:
     """A pristine World (and its bins) for this scenario, built once per process."""
     key = (scenario.model_dump_json(), repr(options))
     if key not in _TEMPLATE_CACHE:
         if len(_TEMPLATE_CACHE) >= _TEMPLATE_CACHE_MAX:
             _TEMPLATE_CACHE.pop(next(iter(_TEMPLATE_CACHE)))
         world = World(scenario, cave=build_cave(scenario), options=options)
-        _TEMPLATE_CACHE[key] = (world, sp.CaveBins.build(world))
+        _TEMPLATE_CACHE[key] = (world, CaveBins.build(world))
     return _TEMPLATE_CACHE[key]
 
 
@@ -173,7 +174,7 @@ class CaveswarmParallelEnv(ParallelEnv):
             scenario = scenario.model_copy(update={"seed": world_seed})
         template, bins = _template(scenario, self.world_options)
         self.world = template.fresh(world_seed)
-        self.observer = sp.Observer(
+        self.observer = Observer(
             self.world, self.hold_s, float(sp.HOP_DELTA_M.max()), self.exact_masks, bins
         )
         self.rewards_tracker = RewardTracker(self.reward_config)

@@ -11,6 +11,7 @@ import numpy as np
 
 from caveswarm.env import parallel_env
 from caveswarm.env import spaces as sp
+from caveswarm.env.observer import Observer
 from caveswarm.sim.actions import along_passage, along_stations, passage_groups
 from caveswarm.sim.world import ACTIVE, FAILED
 
@@ -101,7 +102,7 @@ def test_observer_caches_match_a_fresh_observer_every_step():
         if not penv.agents:
             break
         world, ob = penv.world, penv.observer
-        fresh = sp.Observer(world, ob.hold_s, ob.max_hop_m, ob.exact_masks, ob.bins)
+        fresh = Observer(world, ob.hold_s, ob.max_hop_m, ob.exact_masks, ob.bins)
         for name in ("station", "offset", "passage", "_frontier", "imaged_bin", "cum_imaged"):
             assert _same(getattr(ob, name), getattr(fresh, name)), name
         assert _same(ob._frontier, _ref_nearest_open(ob))
