@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import cProfile
+import math
 import pstats
 import statistics
 import time
@@ -170,6 +171,29 @@ def _fmt(m: dict[str, float], mpe: float) -> str:
     return ", ".join(parts)
 
 
+def box_micro() -> tuple[float, float]:
+    """Microseconds per call (CPU time, best of 5) of putting a (36, OBS_DIM) observation into
+    its box: plain `np.clip(np.nan_to_num(...))`, and the observer's `into_box` helper."""
+    from caveswarm.env.observer import into_box
+    from caveswarm.env.spaces import OBS_DIM, OBS_HIGH, OBS_LOW
+
+    o = np.random.default_rng(0).normal(0.0, 3.0, (36, OBS_DIM))
+    o[0, 0] = np.nan
+    plain = lambda: np.clip(np.nan_to_num(o.copy(), nan=0.0, posinf=0.0, neginf=0.0),  # noqa: E731
+                            OBS_LOW, OBS_HIGH)  # fmt: skip
+    helper = lambda: into_box(o.copy())  # noqa: E731
+    out = []
+    for fn in (plain, helper):
+        best = math.inf
+        for _ in range(5):
+            t0 = _clock()
+            for _ in range(2000):
+                fn()
+            best = min(best, (_clock() - t0) / 2000)
+        out.append(best * 1e6)
+    return out[0], out[1]
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=3.0)
@@ -209,6 +233,9 @@ def main() -> None:
                      f">= {target:,.0f}" if timed else "-",
                      not timed or m["decisions"] >= target))  # fmt: skip
     report(rows)
+    plain_us, helper_us = box_micro()
+    print(f"observation into its box, (36, 20): np.clip(np.nan_to_num) {plain_us:.1f} us, "
+          f"observer.into_box {helper_us:.1f} us per call")
 
     if args.profile:
         env = DecisionEnv("paper_1km", **scenario)

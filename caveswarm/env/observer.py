@@ -191,9 +191,7 @@ class Observer:
         b = self.bins
         p = self.passage
         edge_m = self.station + _WINDOW_EDGES_M  # (3, N): behind, here, ahead
-        # = np.clip(..., 0, n_bins) on integers, minus np.clip's dispatch cost.
-        i = b.offset[p] + np.minimum(np.maximum(np.floor(edge_m / BIN_M).astype(np.int64), 0),
-                                     b.n_bins[p])  # fmt: skip
+        i = b.offset[p] + np.clip(np.floor(edge_m / BIN_M).astype(np.int64), 0, b.n_bins[p])
         cum_t, cum_i = self.cum_target[i], self.cum_imaged[i]
         tgt = cum_t[1:] - cum_t[:-1]
         img = cum_i[1:] - cum_i[:-1]
@@ -253,11 +251,7 @@ class Observer:
         o[:, 18] = world.delivered_fraction
         o[:, 19] = world.t / world.scenario.mission.time_limit_s
         o[~alive] = 0.0
-        # = np.nan_to_num(o, nan=0.0, posinf=0.0, neginf=0.0), minus its dispatch cost.
-        np.copyto(o, 0.0, where=~np.isfinite(o))
-        # = np.clip(o, OBS_LOW, OBS_HIGH) for the finite values left, minus its dispatch cost
-        np.minimum(np.maximum(o, OBS_LOW, out=o), OBS_HIGH, out=o)
-        return o.astype(np.float32)
+        return into_box(o).astype(np.float32)
 
     def _settled_columns(self, world: World, alive: np.ndarray) -> np.ndarray:
         """(N, OBS_DIM) with the columns that change only with a refresh (stations, coverage,
@@ -319,9 +313,8 @@ class Observer:
         delta = np.empty((station.size, 7))
         delta[:, :6] = HOP_DELTA_M
         has = np.isfinite(frontier) & (np.abs(frontier - station) > 0.5)
-        # = np.clip(..., -max_hop_m, max_hop_m) minus its dispatch cost (finite values only).
-        delta[:, 6] = np.minimum(np.maximum(np.where(has, frontier - station, 0.0),
-                                            -self.max_hop_m), self.max_hop_m)  # fmt: skip
+        delta[:, 6] = np.clip(np.where(has, frontier - station, 0.0), -self.max_hop_m,
+                              self.max_hop_m)  # fmt: skip
         targets = along_stations(
             world.cave,
             np.repeat(station, 7),
@@ -448,6 +441,16 @@ class Observer:
         hold = go & (actions.kind == Act.NONE)
         actions.set(np.flatnonzero(hold), Act.HOLD, duration_s=self.hold_s)
         return actions, refused
+
+
+def into_box(o: np.ndarray) -> np.ndarray:
+    """(N, OBS_DIM) observations into their box, in place: what
+    `np.clip(np.nan_to_num(o, nan=0.0, posinf=0.0, neginf=0.0), OBS_LOW, OBS_HIGH)` gives,
+    in three ufunc calls without the two functions' Python-level argument handling (2-3x
+    faster on a (36, 20) array, a few per cent of a decision; `benchmarks/bench_env.py`
+    prints both)."""
+    np.copyto(o, 0.0, where=~np.isfinite(o))
+    return np.minimum(np.maximum(o, OBS_LOW, out=o), OBS_HIGH, out=o)
 
 
 @njit(cache=True, nogil=True)

@@ -267,15 +267,10 @@ class CaveswarmParallelEnv(ParallelEnv):
         names = [self.possible_agents[i] for i in alive]
         reward = float(per_agent)
         rew = dict.fromkeys(names, reward)
-        if complete or out_of_time or newly_failed.any():
-            failed = newly_failed.tolist()
-            term = {a: failed[i] or complete for a, i in zip(names, alive, strict=True)}
-            trunc = {a: out_of_time and not term[a] for a in names}
-            self.agents = [a for a in self.agents if not (term[a] or trunc[a])]
-        else:  # most steps: nobody leaves, the dicts without a test per agent
-            term = dict.fromkeys(names, False)
-            trunc = dict.fromkeys(names, False)
-            self.agents = list(self.agents)
+        failed = newly_failed.tolist()
+        term = {a: failed[i] or complete for a, i in zip(names, alive, strict=True)}
+        trunc = {a: out_of_time and not term[a] for a in names}
+        self.agents = [a for a in self.agents if not (term[a] or trunc[a])]
         if self.render_mode == "human":
             self.render()
         return obs, rew, term, trunc, info

@@ -95,7 +95,6 @@ class World:
         self.target_area_m2 = float(self.coverage.area_m2[self.target_mask].sum())
         for shared in (self.rest_points, self.rest_tangents, self.target_mask):
             shared.flags.writeable = False  # shared by `fresh` worlds
-        # Hop plans, memoised (worlds of one cave and robot may share the memo).
         self.planner = HopPlanner(self.mobility, self.cave, self.robot, self.g, self.hop_config)
         self._initial_state()
         self.reseed(scenario.seed)

@@ -209,3 +209,13 @@ def test_caches_start_afresh_on_reset():
     used = parallel_env("straight_60m_5", overrides=BRANCHED)
     run(used, 5)
     assert run(used, 6) == run(parallel_env("straight_60m_5", overrides=BRANCHED), 6)
+
+
+def test_into_box_is_clip_of_nan_to_num():
+    from caveswarm.env.observer import into_box
+
+    rng = np.random.default_rng(2)
+    o = rng.normal(0.0, 3.0, (36, sp.OBS_DIM))
+    o[0, 1], o[2, 3], o[4, 5] = np.nan, np.inf, -np.inf
+    want = np.clip(np.nan_to_num(o, nan=0.0, posinf=0.0, neginf=0.0), sp.OBS_LOW, sp.OBS_HIGH)
+    np.testing.assert_array_equal(into_box(o.copy()), want)

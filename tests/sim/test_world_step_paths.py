@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from caveswarm.config import Scenario
-from caveswarm.sim import world as W
+from caveswarm.sim import activity as A
 from caveswarm.sim.actions import Act, Actions, along_passage
 from caveswarm.sim.world import ACTIVITIES, FAILED, STOWED, World
 
@@ -18,16 +18,16 @@ def _small(**overrides) -> World:
 def test_activity_table_matches_the_rules():
     """One lookup gives what the rules say: failed, else busy -> the action's activity,
     else waiting on the surface or idle below."""
-    for status in (STOWED, W.ACTIVE, FAILED):
+    for status in (STOWED, A.ACTIVE, FAILED):
         for busy in (False, True):
             for kind in range(-1, max(a.value for a in Act) + 1):
                 if status == FAILED:
                     want = ACTIVITIES.index("failed")
                 elif busy:
-                    want = W._ACTIVITY_OF[max(kind, 0)]
+                    want = A._ACTIVITY_OF[max(kind, 0)]
                 else:
                     want = 0 if status == STOWED else 1
-                assert W._ACTIVITY_BY_STATE[status, int(busy), kind + 1] == want
+                assert A.ACTIVITY_BY_STATE[status, int(busy), kind + 1] == want
 
 
 def test_orders_start_in_kind_order():
