@@ -187,6 +187,7 @@ def test_world_links_equal_a_fresh_computation_through_a_mission():
     and routes at every step of a short mission, and the same after a deep copy."""
     from caveswarm.config import Scenario
     from caveswarm.policies import BucketBrigade
+    from caveswarm.sim.rockfalls import cut_links
     from caveswarm.sim.world import FAILED, World
 
     s = Scenario.load("paper_250m").with_overrides(
@@ -216,7 +217,8 @@ def test_world_links_equal_a_fresh_computation_through_a_mission():
         links, routes = w.links()
         kept += routes is before
         alive = np.concatenate([[True, True], w.radio_ok & (w.status != FAILED)])
-        want = w._cut_by_rockfalls(w.link_model(w.node_positions, w.cave, alive=alive))
+        want = cut_links(w.link_model(w.node_positions, w.cave, alive=alive), w.node_positions,
+                         w.cave, w._rock_closed)  # fmt: skip
         _same_links(links, want)
         fresh = routes_to_base(want, base=0, alive=alive)
         for name in ("next_hop", "hops", "cost"):
