@@ -198,7 +198,8 @@ class World:
             alive = np.concatenate([[True, True], self.radio_ok & (self.status != FAILED)])
             links = self.link_model(self.node_positions, self.cave, alive=alive,
                                     los_cache=self._los_cache)
-            links = cut_links(links, self.node_positions, self.cave, self._rock_closed)
+            if self._rock_closed:
+                links = cut_links(links, self.node_positions, self.cave, self._rock_closed)
             # Fewest-hop routes depend on the link graph alone (the bases never fail): a move
             # that made or broke no link keeps them.
             if self._routes is None or not same_graph(links, self._links):
