@@ -31,17 +31,17 @@ from caveswarm.cave import Cave
 from caveswarm.physics.ballistics import aim_vz_mps, arc_z_m
 from caveswarm.physics.body import gravity_mps2
 from caveswarm.sim.actions import ACT_NAMES, Act
+from caveswarm.sim.activity import ACTIVITIES, ACTIVITY_OF
 from caveswarm.sim.events import EventLog
 from caveswarm.sim.routes import route
-from caveswarm.sim.world import _ACTIVITY_OF, ACTIVITIES
 
 if TYPE_CHECKING:
     from collections.abc import Callable
 
     from caveswarm.sim.world import World
 
-# Activity of each action while it runs (the World's table: `sim.world._ACTIVITY_OF`).
-_ACTION_ACTIVITY = {ACT_NAMES[a]: ACTIVITIES[_ACTIVITY_OF[a]] for a in Act if a > Act.IDLE}
+# Activity of each action while it runs (the World's table: `sim.activity.ACTIVITY_OF`).
+_ACTION_ACTIVITY = {ACT_NAMES[a]: ACTIVITIES[ACTIVITY_OF[a]] for a in Act if a > Act.IDLE}
 # Actions that end somewhere else.
 _MOVES = tuple(ACT_NAMES[a] for a in (Act.DESCEND, Act.ASCEND, Act.HOP, Act.TRAVEL))
 # Points sampled along each hop leg when an arc is replayed.

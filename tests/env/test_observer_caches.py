@@ -12,6 +12,7 @@ import numpy as np
 from caveswarm.cave.passage import along_passage, along_stations, passage_groups
 from caveswarm.env import parallel_env
 from caveswarm.env import spaces as sp
+from caveswarm.env.observer import Observer
 from caveswarm.sim.world import ACTIVE, FAILED
 
 BRANCHED = {"cave.n_branches": 2, "team.n_robots": 8}
@@ -101,7 +102,7 @@ def test_observer_caches_match_a_fresh_observer_every_step():
         if not penv.agents:
             break
         world, ob = penv.world, penv.observer
-        fresh = sp.Observer(world, ob.hold_s, ob.max_hop_m, ob.exact_masks, ob.bins)
+        fresh = Observer(world, ob.hold_s, ob.max_hop_m, ob.exact_masks, ob.bins)
         for name in ("station", "offset", "passage", "_frontier", "imaged_bin", "cum_imaged"):
             assert _same(getattr(ob, name), getattr(fresh, name)), name
         assert _same(ob._frontier, _ref_nearest_open(ob))
@@ -208,3 +209,13 @@ def test_caches_start_afresh_on_reset():
     used = parallel_env("straight_60m_5", overrides=BRANCHED)
     run(used, 5)
     assert run(used, 6) == run(parallel_env("straight_60m_5", overrides=BRANCHED), 6)
+
+
+def test_into_box_is_clip_of_nan_to_num():
+    from caveswarm.env.observer import into_box
+
+    rng = np.random.default_rng(2)
+    o = rng.normal(0.0, 3.0, (36, sp.OBS_DIM))
+    o[0, 1], o[2, 3], o[4, 5] = np.nan, np.inf, -np.inf
+    want = np.clip(np.nan_to_num(o, nan=0.0, posinf=0.0, neginf=0.0), sp.OBS_LOW, sp.OBS_HIGH)
+    np.testing.assert_array_equal(into_box(o.copy()), want)
