@@ -9,7 +9,7 @@ import numpy as np
 import caveswarm.physics.mobility as mobility_mod  # the world plans through its mobility
 import caveswarm.sim.planner as planner_mod
 from caveswarm.physics.hop_planner import plan_hops
-from caveswarm.sim.actions import along_passage
+from caveswarm.cave.passage import along_passage
 from caveswarm.sim.world import World
 from tests.sim.test_world import scenario
 
