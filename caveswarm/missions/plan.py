@@ -20,10 +20,12 @@ reach, from three bounds that no team policy can beat:
 
 `smallest_team(scenario, ...)` then searches team sizes by simulation with the scenario's own
 policy (whatever `mission.policy` names in the registry), optionally over propellant loads and
-mobility modes: it runs the upper bound first, then bisects between the largest team that
-failed and the smallest that succeeded, two missions at a time on a process pool
-(`sweep.runner.run_local`). The search assumes a larger team never does worse; every mission it
-ran is in the result, so a reader can see where that did not hold.
+mobility modes, by a (workers + 1)-ary search (`bisect_team`): the scenario's own team is
+presumed to meet the goal, and each round simulates `workers` team sizes between the largest
+team known to fail and the smallest known (or presumed) to succeed, in parallel on a process
+pool (`sweep.runner.run_local`), until the two are neighbours. The own team and the upper bound
+are simulated only when every smaller team tried fails. The search assumes a larger team never
+does worse; every mission it ran is in the result, so a reader can see where that did not hold.
 """
 
 from __future__ import annotations
@@ -315,14 +317,14 @@ def smallest_team(
     result = PlanResult(scenario.name, scenario.mission.coverage_fraction, max_robots, checks)
     live = [(m, p, v, c) for (m, p, v), c in zip(variants, checks, strict=True)
             if c.within_reach]  # fmt: skip
-    bar = _bar(progress, len(live), max_robots)
+    own = min(max(own, min_robots), max_robots)
+    bar = _bar(progress, len(live), own - min_robots + 1, workers)
     try:
-        own = min(max(own, min_robots), max_robots)
         best_of = [_search(v, m, p, own, min_robots, max_robots, workers, result, bar)
                    for m, p, v, _ in live]  # fmt: skip
     finally:
         if hasattr(bar, "close"):
-            bar.total = bar.n  # the bisection often needs fewer missions than its bound
+            bar.total = bar.n  # the search often needs fewer missions than its bound
             bar.refresh()
             bar.close()
     found = [t for t in best_of if t is not None]
@@ -333,15 +335,17 @@ def smallest_team(
     return result
 
 
-def _bar(progress, n_variants: int, max_robots: int):
-    """A tqdm bar over the missions to simulate (a bisection's count per option, at most)."""
+def _bar(progress, n_variants: int, width: int, workers: int):
+    """A tqdm bar over the missions to simulate (a search's count per option, at most: its
+    rounds over ``width`` team sizes, ``workers`` a round, and the upper end)."""
     if callable(progress) and not isinstance(progress, bool):
         return progress
     if not progress or n_variants == 0:
         return None
     from tqdm.auto import tqdm
 
-    per = 2 + 2 * math.ceil(math.log(max(max_robots - 2, 2), 3))
+    k = max(1, workers)
+    per = k * math.ceil(math.log(max(width, 2), k + 1)) + 1
     return tqdm(total=n_variants * per, desc="missions", unit="mission", dynamic_ncols=True)
 
 
@@ -389,30 +393,68 @@ def _search(
     result: PlanResult,
     bar,
 ) -> Trial | None:
-    """Bisect team sizes in [lo, hi]: the bound and the scenario's own team first, then two
-    probes a round splitting the interval between the largest failure and smallest success."""
+    """The smallest team in [lo, hi] that meets the goal for one option, by `bisect_team`, each
+    round's missions simulated in parallel."""
 
     def sized(ns: Iterable[int]) -> list[tuple[int, Scenario]]:
         return [(n, scenario.with_overrides({"team.n_robots": n})) for n in sorted(set(ns))]
 
-    first = _run(sized({hi, own}), mobility, propellant_kg, workers, result, bar)
-    ok = {n: t for n, t in first.items() if t.met}
-    if hi not in ok:
-        return None
-    lo_fail = max([n for n, t in first.items() if not t.met], default=lo - 1)
-    hi_ok = min(ok)
-    while hi_ok - lo_fail > 1:
-        gap = hi_ok - lo_fail
-        probes = {lo_fail + max(1, gap // 3), lo_fail + max(1, (2 * gap) // 3)} - {hi_ok}
-        probes = {n for n in probes if lo_fail < n < hi_ok} or {lo_fail + gap // 2}
-        got = _run(sized(probes), mobility, propellant_kg, workers, result, bar)
-        for n, t in got.items():
-            if t.met:
-                hi_ok = min(hi_ok, n)
-                ok[n] = t
-        fails = [n for n, t in got.items() if not t.met and n < hi_ok]
-        lo_fail = max([lo_fail, *fails])
-    return ok[hi_ok]
+    trials: dict[int, Trial] = {}
+
+    def run_round(ns: list[int]) -> dict[int, bool]:
+        got = _run(sized(ns), mobility, propellant_kg, workers, result, bar)
+        trials.update(got)
+        return {n: t.met for n, t in got.items()}
+
+    n = bisect_team(run_round, lo, own, hi, max(1, workers))
+    return None if n is None else trials[n]
+
+
+def split_points(fail: int, top: int, k: int) -> list[int]:
+    """``k`` team sizes strictly between ``fail`` and ``top`` that cut the interval into k + 1
+    near-equal parts (fewer where it holds fewer whole numbers)."""
+    gap = top - fail
+    return sorted({fail + (i * gap) // (k + 1) for i in range(1, k + 1)} - {fail, top})
+
+
+def bisect_team(
+    run_round: Callable[[list[int]], dict[int, bool]], lo: int, own: int, hi: int, k: int = 2
+) -> int | None:
+    """The smallest team size in [lo, hi] for which ``run_round`` says the goal is met, assuming
+    a larger team never does worse; None if not even ``hi`` meets it.
+
+    ``run_round(sizes)`` simulates up to ``k`` sizes at once (one round) and says which met the
+    goal. The scenario's own team ``own`` is presumed to meet it and is not simulated first: the
+    rounds split (lo - 1, own) into k + 1 parts, k probes a round, the bracket shrinking to the
+    part between the largest failure and the smallest success (a k + 1-ary search). ``own`` is
+    simulated only once fewer than k sizes below it are left untried; if it fails, the search
+    goes on above it with ``hi`` simulated in the next round, beside k - 1 probes between. The
+    answer is always a size that was simulated and met the goal, whose next smaller size was
+    simulated and failed (or is below ``lo``): the search stops when the bracket is tight.
+    """
+    if not lo <= own <= hi:
+        raise ValueError(f"need lo <= own <= hi, got {lo}, {own}, {hi}")
+    fail, ok = lo - 1, None  # largest size known to fail, smallest known to meet the goal
+    presumed, tried = own, {}  # presumed: the upper end believed to meet it, not yet simulated
+    while True:
+        top = ok if ok is not None else presumed
+        if ok is None and presumed in tried:  # the presumed upper end failed: the bound next
+            if presumed == hi:
+                return None
+            presumed = top = hi
+        if ok is not None and top - fail <= 1:
+            return ok
+        # Simulate the upper end itself in this round when it is not known to meet the goal and
+        # either it is the bound or fewer than k sizes are left below it.
+        confirm = ok is None and (presumed != own or top - fail - 1 < k)
+        probes = split_points(fail, top, k - confirm) + ([top] if confirm else [])
+        got = run_round(probes)
+        tried.update(got)
+        for n, met in got.items():
+            if met:
+                ok = n if ok is None else min(ok, n)
+        below = [n for n, met in got.items() if not met and (ok is None or n < ok)]
+        fail = max([fail, *below])
 
 
 def _why_none(result: PlanResult, live) -> str:

@@ -11,7 +11,13 @@ import numpy as np
 import pytest
 
 from caveswarm.config import Scenario
-from caveswarm.missions.plan import feasibility, propellant_reach, smallest_team
+from caveswarm.missions.plan import (
+    bisect_team,
+    feasibility,
+    propellant_reach,
+    smallest_team,
+    split_points,
+)
 from caveswarm.physics.hop import plan_hops_analytic, skylight_descent
 from caveswarm.physics.mobility import MOBILITY
 from caveswarm.sim.world import build_cave
@@ -89,11 +95,94 @@ def test_smallest_team_is_the_smallest_that_met_the_goal():
     assert res.best.n_robots == min(met)
     # Its neighbour below was simulated and failed (or it is the smallest team there is).
     assert res.best.n_robots == 3 or res.best.n_robots - 1 in failed
-    # Deterministic: the same search again gives the same trials.
+    # One mission a round instead of two: the same answer, and every team size both searches
+    # simulated gave the same mission (deterministic in any worker process).
     again = smallest_team(s, max_robots=6, workers=1)
-    key = sorted((t.n_robots, t.outcome, t.delivered_fraction, t.map_time_s) for t in res.trials)
-    assert key == sorted((t.n_robots, t.outcome, t.delivered_fraction, t.map_time_s)
-                         for t in again.trials)  # fmt: skip
+    assert (again.best.n_robots, again.best.map_time_s) == (res.best.n_robots, res.best.map_time_s)
+    first = {t.n_robots: (t.outcome, t.delivered_fraction, t.map_time_s) for t in res.trials}
+    for t in again.trials:
+        if t.n_robots in first:
+            assert first[t.n_robots] == (t.outcome, t.delivered_fraction, t.map_time_s)
+
+
+class Oracle:
+    """Stands in for the simulated missions of a search: which team sizes meet the goal. Keeps
+    every round it was asked, to check what the search simulated."""
+
+    def __init__(self, met):
+        self.met, self.rounds = met, []
+
+    def __call__(self, sizes):
+        self.rounds.append(list(sizes))
+        return {n: bool(self.met(n)) for n in sizes}
+
+    @property
+    def tried(self):
+        return [n for r in self.rounds for n in r]
+
+
+def _check_search(oracle, answer, lo, own, hi, k):
+    tried = oracle.tried
+    assert len(tried) == len(set(tried)), "a team size simulated twice"
+    assert all(lo <= n <= hi for n in tried) and all(1 <= len(r) <= k for r in oracle.rounds)
+    met = [n for n in tried if oracle.met(n)]
+    if answer is None:
+        assert not met and hi in tried
+    else:
+        assert answer == min(met)  # the smallest of those it simulated that met the goal
+        assert answer == lo or (answer - 1 in tried and not oracle.met(answer - 1))
+
+
+@pytest.mark.parametrize("k", [1, 2, 3])
+@pytest.mark.parametrize("lo, own, hi", [(3, 36, 72), (3, 3, 3), (3, 10, 10), (5, 5, 40),
+                                         (5, 20, 21), (3, 12, 100)])  # fmt: skip
+def test_search_finds_the_smallest_team_of_a_monotone_goal(lo, own, hi, k):
+    for need in range(lo - 1, hi + 2):  # the smallest team that meets the goal (hi + 1: none)
+        oracle = Oracle(lambda n, need=need: n >= need)
+        answer = bisect_team(oracle, lo, own, hi, k)
+        assert answer == (None if need > hi else max(need, lo)), (need, oracle.rounds)
+        _check_search(oracle, answer, lo, own, hi, k)
+        if need <= own:  # the presumed own team holds: a (k + 1)-ary search below it
+            assert len(oracle.rounds) <= math.ceil(math.log(own - lo + 2, k + 1)) + 1
+            assert hi not in oracle.tried or hi == own
+
+
+def test_search_on_the_paper_1km_bracket_takes_three_rounds_of_two():
+    # paper_1km: 36 robots of its own (eq. 7), bound 72; 25 is the smallest that meets it.
+    oracle = Oracle(lambda n: n >= 25)
+    assert bisect_team(oracle, 3, 36, 72, 2) == 25
+    assert oracle.rounds == [[13, 24], [28, 32], [25, 26]]  # neither 36 nor 72 simulated
+
+
+def test_search_goes_above_the_own_team_when_it_fails():
+    oracle = Oracle(lambda n: n >= 50)
+    assert bisect_team(oracle, 3, 36, 72, 2) == 50
+    assert oracle.rounds[:3] == [[13, 24], [28, 32], [33, 34]]
+    assert oracle.rounds[3] == [35, 36]  # the own team beside the last size below it
+    assert oracle.rounds[4] == [54, 72]  # then the bound, and a probe between
+    oracle = Oracle(lambda n: False)
+    assert bisect_team(oracle, 3, 36, 72, 2) is None
+    assert oracle.tried[-1] == 72 or 72 in oracle.rounds[-1]
+
+
+def test_search_answers_the_smallest_tried_even_when_more_is_not_always_better():
+    rng = np.random.default_rng(16)
+    for _ in range(200):
+        lo, hi = 3, int(rng.integers(3, 60))
+        own = int(rng.integers(lo, hi + 1))
+        table = rng.random(hi + 1) < 0.5
+        oracle = Oracle(lambda n, table=table: table[n])
+        answer = bisect_team(oracle, lo, own, hi, int(rng.integers(1, 4)))
+        _check_search(oracle, answer, lo, own, hi, 3)
+
+
+def test_split_points_cut_the_bracket_evenly():
+    assert split_points(2, 36, 2) == [13, 24]
+    assert split_points(24, 36, 2) == [28, 32]
+    assert split_points(24, 28, 2) == [25, 26]
+    assert split_points(24, 26, 2) == [25]
+    assert split_points(24, 25, 2) == []
+    assert split_points(2, 36, 1) == [19]
 
 
 def run(*args):
