@@ -37,3 +37,11 @@ def rich_cave() -> Cave:
         boulders_per_100m=8.0,
         grade=-0.02,
     )
+
+
+def pytest_collection_modifyitems(config, items):
+    """Slow tests first, the rest in their usual order. The suite runs on one worker per core
+    (pytest-xdist, one test handed out at a time: pyproject.toml), so the few minute-long tests
+    start at once on free workers and the many short ones fill in behind them, instead of one
+    long test starting last and running alone at the end."""
+    items.sort(key=lambda item: item.get_closest_marker("slow") is None)
