@@ -65,54 +65,54 @@ def run_cell(args: tuple) -> dict[str, object]:
     """One cell's mission (a top-level function, so worker processes can run it).
 
     args: (length_m, res, seed, stops[, overrides[, model]]), model one of SIMULATED_MODELS
-    ("simulated" when left out)."""
+    ("simulated" when left out). The cell's cave comes from `cell_cave`, built once per
+    process for all the cells of one length."""
     from caveswarm.missions import run_mission
 
     length_m, res, seed, stops, *rest = args
     overrides = rest[0] if rest else None
     model = rest[1] if len(rest) > 1 else "simulated"
     sc = cell_scenario(length_m, res, seed, stops, overrides)
+    cave = cell_cave(sc)
     if model == "full_map":
-        m = _full_map_cell(sc)
+        m = _full_map_cell(sc, cave)
     else:
         if model == "simulated_paper_ops":
             sc = sc.with_overrides({"mission.operations": "paper"})
-        m = run_mission(sc, explorer_metrics=True)
+        m = run_mission(sc, explorer_metrics=True, cave=cave)
     m["model"] = model
     m["length_m"], m["res_mm2_per_px"] = float(length_m), float(res)
     m["map_time_min"] = m["map_time_s"] / 60.0
     return m
 
 
-def _full_map_cell(sc: Scenario) -> dict[str, object]:
+_CAVES: dict[str, object] = {}
+
+
+def cell_cave(sc: Scenario):
+    """The cell's cave, generated once per process and kept for the next cell of the same
+    length. Keyed on everything the cave depends on (the scenario's cave section and seed),
+    so a cell never gets another's cave; only the latest cave is kept (cells run longest
+    first, so a worker's cells of one length come together)."""
+    import json
+
+    from caveswarm.sim.world import build_cave
+
+    key = json.dumps([sc.cave.model_dump(mode="json"), sc.seed], sort_keys=True)
+    if key not in _CAVES:
+        _CAVES.clear()
+        _CAVES[key] = build_cave(sc)
+    return _CAVES[key]
+
+
+def _full_map_cell(sc: Scenario, cave) -> dict[str, object]:
     """The full-map cell: the smallest team that maps the mission's default coverage goal
     within Table 1's propellant (`missions.full_map`); NaN map time if no team does."""
     from caveswarm.config import MissionSection
-    from caveswarm.missions.full_map import full_map_scenario, team_search
+    from caveswarm.missions.full_map import full_map_search
 
     goal = MissionSection().coverage_fraction
-    sc = full_map_scenario(sc.with_overrides({"mission.coverage_fraction": goal}))
-    res = team_search(sc)
-    best = res.best or {}
-    last = res.trials[-1][1] if res.trials else {}
-    return {
-        "robots": res.robots,
-        "chain_robots": res.chain_robots,
-        "goal_fraction": goal,
-        "map_time_s": float(best.get("map_time_s", np.nan)),
-        "delivered_fraction": float(
-            best.get("delivered_fraction", last.get("delivered_fraction", np.nan))
-        ),
-        "max_fuel_used_kg": float(best.get("max_fuel_used_kg", np.nan)),
-        "propellant_kg": sc.team.propellant_kg,
-        "reach_m": res.reach_m,
-        "need_m": res.need_m,
-        "reason": res.reason,
-        "trials": [
-            (n, m["outcome"], float(m["delivered_fraction"]), float(m["map_time_s"]))
-            for n, m in res.trials
-        ],
-    }
+    return full_map_search(sc.with_overrides({"mission.coverage_fraction": goal}), cave=cave)
 
 
 def simulate_models(
@@ -144,32 +144,50 @@ def simulate_models(
         for d in lengths_m
         for r in resolutions
     ]
-    # Longest first: the pool's tail is then short cells, not one long one (a full map's
-    # search runs several missions).
-    cells.sort(key=lambda c: -c[0] / np.sqrt(c[1]) * (4.0 if c[5] == "full_map" else 1.0))
-    workers = workers or os.cpu_count() or 1
+    # Full maps first (a search runs several missions; a cell beyond one robot's reach runs
+    # none and is done in seconds), then the longest cells: the pool's tail is short cells.
+    # Only the order the cells start in: no result depends on it.
+    cells.sort(key=lambda c: (c[5] != "full_map", -c[0] / np.sqrt(c[1])))
     out: dict[str, dict[tuple[float, float], dict[str, object]]] = {n: {} for n in models}
+    for _, m in iter_cells(run_cell, cells, workers, "simulating Table 4" if progress else None):
+        out[m["model"]][(m["length_m"], m["res_mm2_per_px"])] = m
+    return out
+
+
+def iter_cells(fn, cells: list, workers: int | None = None, desc: str | None = None):
+    """``(cell, fn(cell))`` of every cell, in completion order, from a pool of `workers` processes
+    (default: every core; 1: in this process), started in the order given; with a progress
+    bar titled `desc` (None: no bar). Each cell is its own seeded mission, so what comes back
+    does not depend on the number of workers, only the order it comes in."""
+    from concurrent.futures import as_completed
+
+    workers = min(workers or os.cpu_count() or 1, max(len(cells), 1))
     bar = None
-    if progress:
+    if desc is not None:
         from tqdm import tqdm
 
-        bar = tqdm(total=len(cells), desc="simulating Table 4", unit="cell", leave=False)
-    if workers == 1:
-        results = map(run_cell, cells)
-    else:
-        pool = ProcessPoolExecutor(max_workers=min(workers, len(cells)))
-        results = pool.map(run_cell, cells)
+        bar = tqdm(total=len(cells), desc=desc, unit="cell", leave=False, dynamic_ncols=True)
     try:
-        for m in results:
-            out[m["model"]][(m["length_m"], m["res_mm2_per_px"])] = m
-            if bar is not None:
-                bar.update()
+        if workers == 1:
+            for c in cells:
+                yield c, fn(c)
+                if bar is not None:
+                    bar.update()
+            return
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            futures = {pool.submit(fn, c): c for c in cells}
+            try:
+                for fut in as_completed(futures):
+                    yield futures[fut], fut.result()
+                    if bar is not None:
+                        bar.update()
+            except BaseException:
+                for fut in futures:  # Ctrl-C or a failed cell: do not start the rest
+                    fut.cancel()
+                raise
     finally:
         if bar is not None:
             bar.close()
-        if workers != 1:
-            pool.shutdown()
-    return out
 
 
 def simulate_cells(
@@ -296,22 +314,26 @@ def render_full_map_breakdown(results: dict[tuple[float, float], dict[str, objec
     """The full-map search cell by cell: the smallest team, its map time, and every trial."""
     head = (
         "| length m | res mm^2/px | eq. 7 robots | robots needed | map time (min) | wall mapped "
-        "| propellant kg (most used) | reach m / needed m | teams tried (robots: mapped) |"
+        "| propellant per robot kg (team used) | reach m / needed m | teams run (robots: mapped) "
+        "| why no team |"
     )
-    rows = [head, "|" + "---:|" * 8 + "---|"]
+    rows = [head, "|" + "---:|" * 8 + "---|---|"]
     for (d, r), m in sorted(results.items()):
         need = "none" if m["robots"] is None else str(m["robots"])
-        tried = ", ".join(f"{n}: {100 * f:.0f} %" for n, _, f, _ in m["trials"])
+        tried = ", ".join(f"{n}: {100 * f:.0f} %" for n, _, f, _ in m["trials"]) or "-"
+        used = f"{m['fuel_used_kg']:.2f}" if np.isfinite(m["fuel_used_kg"]) else "-"
         rows.append(
             f"| {d:g} | {r:g} | {m['chain_robots']} | {need} | "
             f"{m['map_time_min']:.1f} | {_pct(m['delivered_fraction'])} | "
-            f"{m['propellant_kg']:g} ({m['max_fuel_used_kg']:.2f}) | "
-            f"{m['reach_m']:.0f} / {m['need_m']:.0f} | {tried} |"
+            f"{m['propellant_kg']:g} ({used}) | "
+            f"{m['reach_m']:.0f} / {m['need_m']:.0f} | {tried} | {m['reason'] or '-'} |"
         )
     note = (
         "\nrobots needed: the smallest team whose mission maps the goal within the propellant "
-        "budget (none: no team can; reach: one robot's propellant reach from the foot of the "
-        "shaft, an upper bound for every team). map time: that team's.\n"
+        "budget (`missions.plan.smallest_team`; none: no team up to the planner's bound can). "
+        "reach: one robot's propellant reach from the foot of the shaft along the centreline, "
+        "an upper bound for every team (robots cannot refuel); a cell beyond it runs no "
+        "mission. map time: the smallest team's.\n"
     )
     return "\n".join(rows) + "\n" + note
 

@@ -11,8 +11,9 @@ from click.testing import CliRunner
 
 from caveswarm.cli_mapping import table4_cmd
 from caveswarm.errors import ConfigError
-from caveswarm.missions.full_map import full_map_scenario, smallest_team
-from caveswarm.missions.table4 import cell_scenario, run_cell, simulate_models
+from caveswarm.missions import plan
+from caveswarm.missions.full_map import full_map_scenario, full_map_search
+from caveswarm.missions.table4 import cell_cave, cell_scenario, run_cell, simulate_models
 
 CELL = ("--lengths", "120", "--resolutions", "80", "--workers", "1")
 
@@ -92,21 +93,43 @@ def test_simulate_models_refuses_an_analytic_model() -> None:
 
 @pytest.mark.slow
 def test_full_map_finds_the_smallest_team_within_the_budget() -> None:
-    sc = full_map_scenario(
-        cell_scenario(120.0, 80.0).with_overrides({"mission.coverage_fraction": 0.95})
-    )
-    res = smallest_team(sc)
-    assert res.best is not None and res.reason == ""
-    n = res.robots
-    met = {k: m["outcome"] == "complete" for k, m in res.trials}
-    assert met[n] and res.best["max_fuel_used_kg"] <= sc.team.propellant_kg + 1e-9
-    assert n - 1 in met and not met[n - 1]  # one robot fewer was run, and failed
-    assert res.reach_m >= res.need_m
+    sc = cell_scenario(120.0, 80.0).with_overrides({"mission.coverage_fraction": 0.95})
+    m = full_map_search(sc, workers=2)
+    assert m["robots"] is not None and m["reason"] == "" and m["within_reach"]
+    met = {n: o == "complete" for n, o, _, _ in m["trials"]}
+    n = m["robots"]
+    assert met[n] and all(not ok for k, ok in met.items() if k < n)
+    assert n - 1 in met or n == 3  # the team one smaller was run and failed
+    assert m["fuel_used_kg"] <= n * sc.team.propellant_kg
+    assert m["reach_m"] >= m["need_m"]
+    assert [t[0] for t in m["trials"]] == sorted(t[0] for t in m["trials"])
 
 
-@pytest.mark.slow
-def test_full_map_beyond_one_robots_reach_has_no_team() -> None:
+def test_full_map_is_the_planners_search() -> None:
+    """full_map runs `missions.plan.smallest_team` on the full-map scenario: beyond one robot's
+    reach it reports the planner's bound and reason, word for word, and runs no mission."""
+    sc = cell_scenario(1000.0, 80.0).with_overrides({"mission.coverage_fraction": 0.95})
     m = run_cell((1000.0, 80.0, 0, "paper", None, "full_map"))
-    assert m["robots"] is None and math.isnan(m["map_time_min"])
-    assert m["reach_m"] < m["need_m"] and "propellant reaches" in m["reason"]
-    assert m["trials"] == []  # ruled out by the bound: no mission needed
+    cave = cell_cave(sc)  # the cave run_cell built, kept for the next cell of this length
+    ref = plan.smallest_team(full_map_scenario(sc), workers=1, cave=cave)
+    check = plan.feasibility(full_map_scenario(sc), cave)
+    assert m["robots"] is None and ref.best is None and math.isnan(m["map_time_min"])
+    assert m["reason"] == ref.reason and "propellant reaches 0.63 km" in m["reason"]
+    assert (m["reach_m"], m["need_m"], m["chain_robots"]) == (
+        check.reach_m,
+        check.need_m,
+        check.chain_robots,
+    )
+    assert m["reach_m"] < m["need_m"] and m["trials"] == [] and ref.trials == []
+    assert full_map_scenario(sc).mission.policy_params["stops"] == "coverage"
+    assert full_map_scenario(sc).team.propellant_limit
+
+
+def test_cells_do_not_depend_on_the_worker_count() -> None:
+    """Two resolutions of one length, both operations: one process (one cave shared by the
+    four cells) and two worker processes give identical cells."""
+    args = (["simulated_paper_ops", "simulated"], [120.0], [50.0, 80.0])
+    one = simulate_models(*args, workers=1, progress=False)
+    two = simulate_models(*args, workers=2, progress=False)
+    assert one == two
+    assert one["simulated"][(120.0, 50.0)] != one["simulated"][(120.0, 80.0)]
