@@ -88,6 +88,14 @@ def fuel_row(cell: tuple, m: dict) -> dict[str, object]:
     return row
 
 
+def _search_order(cell: tuple, cells: list[tuple]) -> tuple:
+    """Searches run by load in the plan's order, the paper's tube before the presets, then
+    shortest cave first (fewest robots, shortest missions), coarsest resolution first."""
+    cave, d, r, p, _ = cell
+    loads = list(dict.fromkeys(c[3] for c in cells))
+    return (loads.index(p), cave != "paper", d, -r)
+
+
 def _key(row) -> tuple:
     return (str(row["cave"]), float(row["length_m"]), float(row["res_mm2_per_px"]),
             float(row["propellant_kg"]), int(row["seed"]))  # fmt: skip
@@ -206,21 +214,37 @@ def main(argv: list[str] | None = None) -> int:
     except CaveswarmError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    from caveswarm.missions.table4 import iter_cells, run_cell
+    from caveswarm.missions.table4 import iter_cells, run_bound_cell, run_cell
 
     done = read_rows(out)
     todo = [(cell_args(c), c) for c in cells if c not in done]
-    cell_of = {id(a): c for a, c in todo}  # iter_cells hands back the very tuple it was given
     new = not out.exists()
     with out.open("a", newline="") as f:
         w = csv.DictWriter(f, fieldnames=FIELDS)
         if new:
             w.writeheader()
-        for a, m in iter_cells(run_cell, [a for a, _ in todo], args.workers, "Table 4 with fuel"):
-            row = fuel_row(cell_of[id(a)], m)
+
+        def record(cell: tuple, m: dict) -> None:
+            row = fuel_row(cell, m)
             w.writerow(row)
             f.flush()
             done[_key(row)] = row
+
+        # First the planner's bounds of every cell (seconds each): the cells no team can map
+        # are done then; the rest are searched, smallest cave and team first, so a run that is
+        # stopped early has settled as many cells as it could.
+        cell_of = {id(a): c for a, c in todo}  # iter_cells hands back the very tuple it got
+        by_cave = sorted(todo, key=lambda ac: (ac[1][0], ac[1][1]))  # one cave, all its cells
+        searches = []
+        for a, m in iter_cells(run_bound_cell, [a for a, _ in by_cave], args.workers, "bounds"):
+            if m is None:
+                searches.append((a, cell_of[id(a)]))
+            else:
+                record(cell_of[id(a)], m)
+        searches.sort(key=lambda ac: _search_order(ac[1], cells))
+        cell_of = {id(a): c for a, c in searches}
+        for a, m in iter_cells(run_cell, [a for a, _ in searches], args.workers, "searches"):
+            record(cell_of[id(a)], m)
     rows = [done[c] for c in cells if c in done]  # in the plan's order: any worker count
     if md is not None:
         md.write_text(render_markdown(rows))

@@ -105,6 +105,23 @@ def cell_cave(sc: Scenario):
     return _CAVES[key]
 
 
+def run_bound_cell(args: tuple) -> dict[str, object] | None:
+    """A full_map cell if the planner's closed-form bounds rule every team out (it is then done,
+    and no mission runs), else None (the cell needs the search: `run_cell`). Same args as
+    `run_cell`. Lets a long table settle its hopeless cells first."""
+    from caveswarm.config import MissionSection
+    from caveswarm.missions.full_map import full_map_scenario
+    from caveswarm.missions.plan import feasibility
+
+    length_m, res, seed, stops, overrides, _ = args
+    sc = cell_scenario(length_m, res, seed, stops, overrides)
+    goal = MissionSection().coverage_fraction
+    sc = sc.with_overrides({"mission.coverage_fraction": goal})
+    if feasibility(full_map_scenario(sc), cell_cave(sc)).within_reach:
+        return None
+    return run_cell(args)
+
+
 def _full_map_cell(sc: Scenario, cave) -> dict[str, object]:
     """The full-map cell: the smallest team that maps the mission's default coverage goal
     within Table 1's propellant (`missions.full_map`); NaN map time if no team does."""
