@@ -115,39 +115,38 @@ def _fmt_robots(row) -> str:
     return str(int(float(robots)))
 
 
-def render_markdown(rows: list[dict]) -> str:
+def render_markdown(rows: list[dict], cells: list[tuple] | None = None) -> str:
     """The fuel table: one row per (cave, length, resolution), a robots / map-time pair per
-    load; a cell no team can map says why (the planner's reason, shortened to its kind)."""
-    loads = sorted({float(r["propellant_kg"]) for r in rows})
+    load; a cell no team can map says why (the planner's reason, shortened to its kind); a
+    planned cell (`cells`) with no row yet is "not run"."""
+    keys = [_key(r) for r in rows] + [tuple(c) for c in cells or []]
+    loads = sorted({k[3] for k in keys})
     by = {_key(r): r for r in rows}
-    places = sorted({(str(r["cave"]), float(r["length_m"]), float(r["res_mm2_per_px"]))
-                     for r in rows}, key=lambda k: (k[0] != "paper", k[0], k[1], k[2]))  # fmt: skip
-    seed = int(rows[0]["seed"]) if rows else 0
+    places = sorted({k[:3] for k in keys}, key=lambda k: (k[0] != "paper", k[0], k[1], k[2]))
+    seed = keys[0][4] if keys else 0
     head = (
         "| cave | length | res mm^2/px | eq. 7 robots | "
         + " | ".join(f"{p:g} kg: robots | {p:g} kg: map time (min)" for p in loads)
         + " |"
     )
     lines = [head, "|---|---:|---:|---:|" + "---:|---:|" * len(loads)]
+    # eq. 7 depends on the cave alone: any row of the cave gives it
+    chains = {(str(r["cave"]), float(r["length_m"])): str(r["chain_robots"]) for r in rows}
     for cave, d, r in places:
-        cells, chain = [], ""
+        out, chain = [], chains.get((cave, d), "")
         for p in loads:
             row = by.get((cave, d, r, p, seed))
             if row is None:
-                cells += ["not run", ""]
+                out += ["not run", ""]
                 continue
-            chain = chain or str(row["chain_robots"])
             robots = _fmt_robots(row)
             if robots == "none":
-                why = (
-                    "reach"
-                    if "reaches" in str(row["reason"])
-                    else "no team up to " + str(row["max_robots"])
-                )
-                cells += [f"none ({why})", "-"]
+                why = "reach" if "reaches" in str(row["reason"]) else "no team up to "
+                why += "" if why == "reach" else str(row["max_robots"])
+                out += [f"none ({why})", "-"]
             else:
-                cells += [robots, f"{float(row['map_time_min']):.1f}"]
-        lines.append(f"| {cave} | {d / 1000:g} km | {r:g} | {chain} | " + " | ".join(cells) + " |")
+                out += [robots, f"{float(row['map_time_min']):.1f}"]
+        lines.append(f"| {cave} | {d / 1000:g} km | {r:g} | {chain} | " + " | ".join(out) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -167,6 +166,9 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--workers", type=int, default=None, help="processes [default: all cores]")
     ap.add_argument("--out", default="docs/table4_fuel.csv", help="CSV (appended, resumed)")
     ap.add_argument("--markdown", default=None, help="also write the markdown table here")
+    ap.add_argument(
+        "--render", action="store_true", help="run nothing: the tables from the CSV's rows"
+    )
     return ap.parse_args(argv)
 
 
@@ -205,19 +207,10 @@ def _checked(args: argparse.Namespace):
     return cells, out, md
 
 
-def main(argv: list[str] | None = None) -> int:
-    from caveswarm.errors import CaveswarmError
-
-    args = _parse(argv)
-    try:
-        cells, out, md = _checked(args)
-    except CaveswarmError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+def _run(todo: list[tuple], out: Path, done: dict, workers: int | None) -> None:
+    """Run the cells `todo` ((run_cell args, cell) pairs), appending a CSV row as each ends."""
     from caveswarm.missions.table4 import iter_cells, run_bound_cell, run_cell
 
-    done = read_rows(out)
-    todo = [(cell_args(c), c) for c in cells if c not in done]
     new = not out.exists()
     with out.open("a", newline="") as f:
         w = csv.DictWriter(f, fieldnames=FIELDS)
@@ -236,19 +229,39 @@ def main(argv: list[str] | None = None) -> int:
         cell_of = {id(a): c for a, c in todo}  # iter_cells hands back the very tuple it got
         by_cave = sorted(todo, key=lambda ac: (ac[1][0], ac[1][1]))  # one cave, all its cells
         searches = []
-        for a, m in iter_cells(run_bound_cell, [a for a, _ in by_cave], args.workers, "bounds"):
+        for a, m in iter_cells(run_bound_cell, [a for a, _ in by_cave], workers, "bounds"):
             if m is None:
                 searches.append((a, cell_of[id(a)]))
             else:
                 record(cell_of[id(a)], m)
+        cells = [c for _, c in todo]
         searches.sort(key=lambda ac: _search_order(ac[1], cells))
         cell_of = {id(a): c for a, c in searches}
-        for a, m in iter_cells(run_cell, [a for a, _ in searches], args.workers, "searches"):
+        for a, m in iter_cells(run_cell, [a for a, _ in searches], workers, "searches"):
             record(cell_of[id(a)], m)
+
+
+def main(argv: list[str] | None = None) -> int:
+    from caveswarm.errors import CaveswarmError
+
+    args = _parse(argv)
+    try:
+        cells, out, md = _checked(args)
+    except CaveswarmError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    if args.render and not out.exists():
+        print(f"error: --out = {str(out)!r}: no CSV to render (--render)", file=sys.stderr)
+        return 2
+    done = read_rows(out)
+    todo = [] if args.render else [(cell_args(c), c) for c in cells if c not in done]
+    if todo:
+        _run(todo, out, done, args.workers)
     rows = [done[c] for c in cells if c in done]  # in the plan's order: any worker count
+    table = render_markdown(rows, cells)
     if md is not None:
-        md.write_text(render_markdown(rows))
-    print(render_markdown(rows), end="")
+        md.write_text(table)
+    print(table, end="")
     return 0
 
 
