@@ -7,17 +7,20 @@ A shared decentralised actor (`MultiAgentMLP`, centralized=False, share_params=T
 action mask applied (`MaskedCategorical`), and a centralised critic over every robot's
 observation (MAPPO: Yu et al. 2022). TorchRL's PettingZoo wrapper steps the Parallel env, one
 frame per World step (forced holds included: that is the Parallel env's transition), to the
-mission's time limit. Writes `<out>/mappo_<variant>_curve.csv` (frames, episode team return)
-and `<out>/mappo_<variant>_eval.csv` (seed, team return on the same 20 held-out seeds).
+mission's time limit. Writes `<out>/mappo_<variant>_curve.csv` (frames, episode team return),
+`<out>/mappo_<variant>_eval.csv` (rows of experiments/rl_eval.py on the same 20 held-out seeds,
+with the baselines of `<out>/baselines_<variant>.csv` when it exists), `<out>/mappo_<variant>.png`
+and the markdown table on stdout.
 """
 
 from __future__ import annotations
 
 import argparse
-import csv
+import time
 from pathlib import Path
 
 import numpy as np
+import rl_eval
 
 
 def make_env(variant: str, seed: int):
@@ -69,14 +72,14 @@ def train(variant: str, frames: int, seed: int, frames_per_batch: int = 600):
     buffer = ReplayBuffer(storage=LazyTensorStorage(frames_per_batch),
                           sampler=SamplerWithoutReplacement(), batch_size=200)  # fmt: skip
     loss = ClipPPOLoss(actor_network=actor, critic_network=critic, clip_epsilon=0.2,
-                       entropy_coeff=0.01, normalize_advantage=False)  # fmt: skip
+                       entropy_coeff=0.01, normalize_advantage=True)  # fmt: skip
     loss.set_keys(reward=env.reward_key, action=(g, "action"),
                   sample_log_prob=(g, "sample_log_prob"), value=(g, "state_value"),
                   done=(g, "done"), terminated=(g, "terminated"))  # fmt: skip
     loss.make_value_estimator(ValueEstimators.GAE, gamma=0.99, lmbda=0.95)
     optim = torch.optim.Adam(loss.parameters(), 5e-4)
     curve: list[tuple[int, float]] = []
-    seen = 0
+    seen, t0 = 0, time.perf_counter()
     for td in collector:
         seen += td.numel()
         with torch.no_grad():
@@ -95,12 +98,15 @@ def train(variant: str, frames: int, seed: int, frames_per_batch: int = 600):
         done = td.get(("next", g, "done"))[..., 0, 0]  # share="team": agent 0's is the team's
         for r in td.get(("next", g, "episode_reward"))[..., 0, 0][done].tolist():
             curve.append((seen, float(r)))
+        recent = np.mean([r for _, r in curve[-5:]]) if curve else float("nan")
+        print(f"{seen} frames, {time.perf_counter() - t0:.0f} s, {len(curve)} episodes,"
+              f" last 5 {recent:.1f}", flush=True)  # fmt: skip
     collector.shutdown()
     return actor_net, curve
 
 
-def evaluate(variant: str, actor_net, seeds: list[int]) -> list[float]:
-    """Team return of whole episodes through the Parallel env, actions sampled from the masked
+def evaluate(variant: str, actor_net, seeds: list[int]) -> list[dict]:
+    """Whole episodes through the Parallel env (rl_eval rows), actions sampled from the masked
     policy (what was trained)."""
     import torch
 
@@ -112,7 +118,7 @@ def evaluate(variant: str, actor_net, seeds: list[int]) -> list[float]:
         penv = parallel_env(variant, max_cycles=NO_CYCLE_LIMIT)
         obs, infos = penv.reset(seed=s)
         gen = torch.Generator().manual_seed(s)
-        total = 0.0
+        total, decisions = 0.0, 0
         while penv.agents:
             x = np.zeros((len(penv.possible_agents), obs[penv.agents[0]].shape[0]), np.float32)
             m = np.zeros((len(penv.possible_agents), 10), bool)
@@ -126,39 +132,45 @@ def evaluate(variant: str, actor_net, seeds: list[int]) -> list[float]:
                 {a: act[penv.agent_index[a]] for a in penv.agents}
             )
             total += max(rew.values(), default=0.0)
-        out.append(total)
+            decisions += int((m.sum(axis=1) > 1).sum())  # agents that had a choice
+        w = penv.world
+        out.append(rl_eval.row("mappo", s, (total, float(w.t), 100.0 * w.delivered_fraction,
+                                            decisions)))  # fmt: skip
     return out
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--variant", default="straight_60m_5")
-    ap.add_argument("--frames", type=int, default=12_000, help="env steps to train on")
+    ap.add_argument("--frames", type=int, default=30_000, help="env steps to train on")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--eval-seeds", type=int, default=20, help="held-out seeds 10000, ...")
     ap.add_argument("--out", type=Path, default=Path("runs/mappo"))
     args = ap.parse_args()
     import torch
+    from train_ppo import plot
 
     # One thread: torch's default pool makes these small networks several times slower here
     # (tiny batches: the threads mostly synchronise, and they compete with the env for cores).
     torch.set_num_threads(1)
     args.out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
     actor_net, curve = train(args.variant, args.frames, args.seed)
-    seeds = list(range(10_000, 10_000 + args.eval_seeds))
-    ret = evaluate(args.variant, actor_net, seeds)
+    t_train = time.perf_counter() - t0
+    seeds = rl_eval.held_out(args.eval_seeds)
+    base = args.out / f"baselines_{args.variant}.csv"
+    rows = [r for r in rl_eval.read_rows(base) if r["seed"] in seeds] if base.exists() else []
+    rows += evaluate(args.variant, actor_net, seeds)
     stem = args.out / f"mappo_{args.variant}"
-    with open(f"{stem}_curve.csv", "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(["frames", "episode_team_return"])
-        w.writerows(curve)
-    with open(f"{stem}_eval.csv", "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(["policy", "seed", "team_return"])
-        w.writerows(("mappo", s, f"{v:.4f}") for s, v in zip(seeds, ret, strict=True))
-    v = np.array(ret)
-    print(f"{len(curve)} training episodes; last {[round(r, 1) for _, r in curve[-5:]]}")
-    print(f"| mappo (TorchRL) | {v.mean():.1f} | {v.std():.1f} | {v.min():.1f} | {v.max():.1f} |")
+    with open(f"{stem}_curve.csv", "w") as f:
+        f.write("frames,episode_team_return\n")
+        f.writelines(f"{n},{r:.4f}\n" for n, r in curve)
+    rl_eval.write_rows(Path(f"{stem}_eval.csv"), rows)
+    plot(
+        Path(f"{stem}.png"), curve, rows, f"TorchRL MAPPO on {args.variant}", "frames (World steps)"
+    )
+    print(f"trained {args.frames} frames in {t_train:.0f} s wall; {len(curve)} episodes")
+    print(rl_eval.table(rows))
 
 
 if __name__ == "__main__":
