@@ -200,6 +200,7 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--eval-seeds", type=int, default=20, help="held-out seeds 10000, 10001, ...")
     ap.add_argument("--out", type=Path, default=Path("runs/ppo"))
+    ap.add_argument("--save", type=Path, default=None, help="write the trained model here (.zip)")
     args = ap.parse_args()
     one_thread()
     task = args.name or args.variant
@@ -208,6 +209,8 @@ def main() -> None:
     t0 = time.perf_counter()
     model, curve = train(args.variant, args.timesteps, args.seed, args.envs, overrides)
     t_train = time.perf_counter() - t0
+    if args.save:
+        model.save(args.save)
     seeds = rl_eval.held_out(args.eval_seeds)
     base = args.out / f"baselines_{task}.csv"
     rows = rl_eval.read_rows(base) if base.exists() else rl_eval.baselines(args.variant, seeds,
