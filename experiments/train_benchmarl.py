@@ -15,70 +15,70 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-
-def task_class():
+try:  # BenchMARL lives in a venv of its own (module doc); importable without it for the docs
     from benchmarl.environments.common import TaskClass
+except ImportError:  # pragma: no cover
+    TaskClass = object
 
-    class CaveswarmTask(TaskClass):
-        """A caveswarm variant as a BenchMARL task; config: {"variant": name}."""
 
-        def get_env_fun(self, num_envs, continuous_actions, seed, device):
-            from torchrl.envs.libs.pettingzoo import PettingZooWrapper
+class CaveswarmTask(TaskClass):
+    """A caveswarm variant as a BenchMARL task; config: {"variant": name}."""
 
-            from caveswarm.env import parallel_env
-            from caveswarm.env.decisions import NO_CYCLE_LIMIT
+    def get_env_fun(self, num_envs, continuous_actions, seed, device):
+        from torchrl.envs.libs.pettingzoo import PettingZooWrapper
 
-            variant = self.config["variant"]
-            return lambda: PettingZooWrapper(
-                parallel_env(variant, max_cycles=NO_CYCLE_LIMIT), use_mask=True,
-                done_on_any=False, categorical_actions=True, seed=seed, device=device,
-            )  # fmt: skip
+        from caveswarm.env import parallel_env
+        from caveswarm.env.decisions import NO_CYCLE_LIMIT
 
-        def supports_continuous_actions(self):
-            return False
+        variant = self.config["variant"]
+        return lambda: PettingZooWrapper(
+            parallel_env(variant, max_cycles=NO_CYCLE_LIMIT), use_mask=True,
+            done_on_any=False, categorical_actions=True, seed=seed, device=device,
+        )  # fmt: skip
 
-        def supports_discrete_actions(self):
-            return True
+    def supports_continuous_actions(self):
+        return False
 
-        def has_render(self, env):
-            return False
+    def supports_discrete_actions(self):
+        return True
 
-        def max_steps(self, env):
-            return 10**6  # episodes end at the mission's time limit
+    def has_render(self, env):
+        return False
 
-        def group_map(self, env):
-            return env.group_map
+    def max_steps(self, env):
+        return 10**6  # episodes end at the mission's time limit
 
-        def observation_spec(self, env):
-            spec = env.observation_spec.clone()
-            for group in self.group_map(env):
-                for key in list(spec[group].keys()):
-                    if key != "observation":
-                        del spec[group][key]
-            return spec
+    def group_map(self, env):
+        return env.group_map
 
-        def action_mask_spec(self, env):
-            spec = env.observation_spec.clone()
-            for group in self.group_map(env):
-                for key in list(spec[group].keys()):
-                    if key != "action_mask":
-                        del spec[group][key]
-            return spec
+    def observation_spec(self, env):
+        spec = env.observation_spec.clone()
+        for group in self.group_map(env):
+            for key in list(spec[group].keys()):
+                if key != "observation":
+                    del spec[group][key]
+        return spec
 
-        def info_spec(self, env):
-            return None
+    def action_mask_spec(self, env):
+        spec = env.observation_spec.clone()
+        for group in self.group_map(env):
+            for key in list(spec[group].keys()):
+                if key != "action_mask":
+                    del spec[group][key]
+        return spec
 
-        def state_spec(self, env):
-            return None
+    def info_spec(self, env):
+        return None
 
-        def action_spec(self, env):
-            return env.full_action_spec
+    def state_spec(self, env):
+        return None
 
-        @staticmethod
-        def env_name():
-            return "caveswarm"
+    def action_spec(self, env):
+        return env.full_action_spec
 
-    return CaveswarmTask
+    @staticmethod
+    def env_name():
+        return "caveswarm"
 
 
 def main() -> None:
@@ -112,7 +112,7 @@ def main() -> None:
     cfg.create_json = False
     cfg.save_folder = str(args.out)
     cfg.checkpoint_at_end = False
-    task = task_class()("caveswarm", {"variant": args.variant})
+    task = CaveswarmTask("caveswarm", {"variant": args.variant})
     exp = Experiment(task=task, algorithm_config=MappoConfig.get_from_yaml(),
                      model_config=MlpConfig.get_from_yaml(),
                      critic_model_config=MlpConfig.get_from_yaml(), seed=args.seed,

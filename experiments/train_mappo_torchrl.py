@@ -38,6 +38,9 @@ def make_env(variant: str, seed: int):
                                          out_keys=[(group, "episode_reward")])), group  # fmt: skip
 
 
+REWARD_SCALE = 0.1  # training reward = team reward x this (the curve shows the team reward)
+
+
 def train(variant: str, frames: int, seed: int, frames_per_batch: int = 600):
     import torch
     from tensordict.nn import TensorDictModule
@@ -77,11 +80,14 @@ def train(variant: str, frames: int, seed: int, frames_per_batch: int = 600):
                   sample_log_prob=(g, "sample_log_prob"), value=(g, "state_value"),
                   done=(g, "done"), terminated=(g, "terminated"))  # fmt: skip
     loss.make_value_estimator(ValueEstimators.GAE, gamma=0.99, lmbda=0.95)
-    optim = torch.optim.Adam(loss.parameters(), 5e-4)
+    optim = torch.optim.Adam(loss.parameters(), 3e-4)
     curve: list[tuple[int, float]] = []
     seen, t0 = 0, time.perf_counter()
     for td in collector:
         seen += td.numel()
+        # Returns are ~60-90 over ~300 World steps: scaled down for the critic, whose gradient
+        # would otherwise dominate the shared gradient-norm clip and starve the actor's.
+        td.set(("next", g, "reward"), td.get(("next", g, "reward")) * REWARD_SCALE)
         with torch.no_grad():
             loss.value_estimator(td, params=loss.critic_network_params,
                                  target_params=loss.target_critic_network_params)  # fmt: skip
