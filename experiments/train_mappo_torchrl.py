@@ -41,7 +41,15 @@ def make_env(variant: str, seed: int):
 REWARD_SCALE = 0.1  # training reward = team reward x this (the curve shows the team reward)
 
 
-def train(variant: str, frames: int, seed: int, frames_per_batch: int = 600):
+def train(
+    variant: str,
+    frames: int,
+    seed: int,
+    frames_per_batch: int = 1200,
+    epochs: int = 4,
+    minibatch: int = 400,
+    lr: float = 2e-4,
+):
     import torch
     from tensordict.nn import TensorDictModule
     from torch import nn
@@ -73,14 +81,14 @@ def train(variant: str, frames: int, seed: int, frames_per_batch: int = 600):
     collector = Collector(env, actor, frames_per_batch=frames_per_batch, total_frames=frames,
                           device="cpu")  # fmt: skip
     buffer = ReplayBuffer(storage=LazyTensorStorage(frames_per_batch),
-                          sampler=SamplerWithoutReplacement(), batch_size=200)  # fmt: skip
+                          sampler=SamplerWithoutReplacement(), batch_size=minibatch)  # fmt: skip
     loss = ClipPPOLoss(actor_network=actor, critic_network=critic, clip_epsilon=0.2,
                        entropy_coeff=0.01, normalize_advantage=True)  # fmt: skip
     loss.set_keys(reward=env.reward_key, action=(g, "action"),
                   sample_log_prob=(g, "sample_log_prob"), value=(g, "state_value"),
                   done=(g, "done"), terminated=(g, "terminated"))  # fmt: skip
     loss.make_value_estimator(ValueEstimators.GAE, gamma=0.99, lmbda=0.95)
-    optim = torch.optim.Adam(loss.parameters(), 3e-4)
+    optim = torch.optim.Adam(loss.parameters(), lr)
     curve: list[tuple[int, float]] = []
     seen, t0 = 0, time.perf_counter()
     for td in collector:
@@ -92,8 +100,8 @@ def train(variant: str, frames: int, seed: int, frames_per_batch: int = 600):
             loss.value_estimator(td, params=loss.critic_network_params,
                                  target_params=loss.target_critic_network_params)  # fmt: skip
         buffer.extend(td.reshape(-1))
-        for _ in range(6):
-            for _ in range(frames_per_batch // 200):
+        for _ in range(epochs):
+            for _ in range(frames_per_batch // minibatch):
                 parts = loss(buffer.sample())
                 total = parts["loss_objective"] + parts["loss_critic"] + parts["loss_entropy"]
                 total.backward()
@@ -150,6 +158,10 @@ def main() -> None:
     ap.add_argument("--variant", default="straight_60m_5")
     ap.add_argument("--frames", type=int, default=30_000, help="env steps to train on")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--batch", type=int, default=1200, help="frames per PPO update")
+    ap.add_argument("--epochs", type=int, default=4, help="passes over each batch")
+    ap.add_argument("--minibatch", type=int, default=400, help="frames per gradient step")
+    ap.add_argument("--lr", type=float, default=2e-4)
     ap.add_argument("--eval-seeds", type=int, default=20, help="held-out seeds 10000, ...")
     ap.add_argument("--out", type=Path, default=Path("runs/mappo"))
     args = ap.parse_args()
@@ -161,7 +173,8 @@ def main() -> None:
     torch.set_num_threads(1)
     args.out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    actor_net, curve = train(args.variant, args.frames, args.seed)
+    actor_net, curve = train(args.variant, args.frames, args.seed, args.batch, args.epochs,
+                             args.minibatch, args.lr)  # fmt: skip
     t_train = time.perf_counter() - t0
     seeds = rl_eval.held_out(args.eval_seeds)
     base = args.out / f"baselines_{args.variant}.csv"

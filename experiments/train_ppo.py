@@ -172,7 +172,7 @@ def plot(path: Path, curve, rows, title: str, xlabel: str = "decisions") -> None
     if curve:
         x, y = np.array(curve, float).T
         a.plot(x, y, ".", ms=3, alpha=0.3, label="training episodes")
-        k = max(1, len(y) // 25)
+        k = max(5, len(y) // 25) if len(y) >= 10 else 1  # the running mean's window
         a.plot(x[k - 1 :], np.convolve(y, np.ones(k) / k, mode="valid"), label=f"mean of {k}")
     for name, colour in (("scripted", "C2"), ("random", "C3")):
         if name in ret:

@@ -109,3 +109,18 @@ def test_torchrl_wrapper_specs_and_rollout():
     assert obs.shape[-1] == 20 and obs.dtype.is_floating_point
     assert ("next", group, "reward") in td.keys(True)
     env.close()
+
+
+@pytest.mark.slow
+def test_torchrl_mappo_trains_and_plays_whole_missions():
+    """experiments/train_mappo_torchrl.py for one batch: an episode finishes (episodes run to
+    the mission's time limit, no step cap), and the actor plays a held-out mission to its end."""
+    _need("torch", "torchrl")
+    import torch
+    from train_mappo_torchrl import evaluate, train
+
+    torch.set_num_threads(1)
+    actor_net, curve = train("straight_60m_5", 600, seed=0, frames_per_batch=600, minibatch=200)
+    assert curve and all(np.isfinite(r) for _, r in curve)
+    (row,) = evaluate("straight_60m_5", actor_net, [10_000])
+    assert row["end_s"] == pytest.approx(1800.0) and row["decisions"] > 0
