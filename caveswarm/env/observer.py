@@ -97,7 +97,7 @@ class Observer:
         self.max_hop_m = max_hop_m
         self.exact_masks = exact_masks
         self.cum_target = np.concatenate([[0.0], np.cumsum(self.bins.target_area)])
-        self._imaged_updates: int | None = None  # the world's imaged_updates last read
+        self._n_imaged: int | None = None  # faces at the target resolution when the map was read
         self._pos: np.ndarray | None = None  # robot positions last read
         self._open_centres: dict[int, np.ndarray] = {}  # per passage, until the map changes
         # observe's columns that only change with a refresh or a failure (_settled_columns)
@@ -115,9 +115,13 @@ class Observer:
         """Re-read what changed: imaged wall per bin (after a map update), the stations of the
         robots that moved, and frontiers (all after a map update, else those that moved).
         `observe`, `hop_targets` and `masks` read the world as of the last refresh."""
-        map_changed = world.imaged_updates != self._imaged_updates
+        # The imaged set only grows (a face's best resolution only improves), so it changed
+        # exactly when its size did: one count over the faces, no copy of the set.
+        n_imaged = int(np.count_nonzero(world.imaged))
+        map_changed = n_imaged != self._n_imaged
         if map_changed:
             self._read_map(world)
+            self._n_imaged = n_imaged
         moved = self._moved(world.pos)
         if moved.size:
             self._locate(world, moved)
@@ -135,7 +139,6 @@ class Observer:
         World keeps `imaged` and counts its changes; most map updates change nothing: a team
         images much wall again, or not well enough)."""
         b = self.bins
-        self._imaged_updates = world.imaged_updates
         ok = world.imaged[b.target_faces]
         self.imaged_bin = np.bincount(b.face_bin[ok], b.face_area[ok],
                                       minlength=b.target_area.size)  # fmt: skip

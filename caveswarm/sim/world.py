@@ -157,10 +157,8 @@ class World:
         self.delivered_fraction = 0.0
         self.delivered_area_m2 = 0.0
         # Faces imaged at the target resolution (best_res <= res_target), kept up to date by
-        # each capture from the faces it improved, and how often that set changed: readers
-        # learn whether anything crossed the resolution without a pass over every face.
+        # each capture from the faces it improved; it only grows.
         self.imaged = self.coverage.best_res_mm2_per_px <= self.res_target
-        self.imaged_updates = 0
         # When each face was first imaged, and first delivered to Base 0, at the target
         # resolution (s, inf never): delivery is stamped at the end of the transport step that
         # completed the face's message (`sim.replay.FaceTimes` reads both).
@@ -517,7 +515,6 @@ class World:
         if (now != self.imaged[improved]).any():
             self.imaged_t_s[improved[now & ~self.imaged[improved]]] = self.t
             self.imaged[improved] = now
-            self.imaged_updates += 1
         n_bytes = np.round(res.data_bytes).astype(np.int64)
         ids = self.transport.generate(robots + 2, n_bytes, self.t)
         # The map records which robot gave each improved face its new best value.

@@ -125,7 +125,7 @@ def test_observer_caches_match_a_fresh_observer_every_step():
             held += acts[a] in (sp.HOLD, sp.PANORAMA)
         obs, rew, term, trunc, infos = penv.step(acts)
     assert len(passages) > 1, passages  # robots on more than one passage
-    assert penv.world.imaged_updates > 1  # panoramas: the map changed too
+    assert penv.world.imaged.any()  # panoramas: the map changed too
     assert held > 0
 
 

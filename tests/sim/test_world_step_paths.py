@@ -61,7 +61,7 @@ def test_no_faults_means_no_fault_work_and_a_loss_still_happens():
 
 def test_imaged_faces_follow_the_map():
     """`World.imaged` is the map's faces at the target resolution after every step, and
-    `imaged_updates` counts exactly the captures that changed it."""
+    it only grows (the observer reads a change of its size as a change of the set)."""
     w = _small()
     w.step(Actions.none(w.n).set(np.arange(w.n), Act.DESCEND))
     changes = 0
@@ -76,11 +76,11 @@ def test_imaged_faces_follow_the_map():
         else:
             order.set(free, Act.HOP, along_passage(w.cave, w.pos[free], 4.0, 0.0,
                                                    w.robot.radius_m))  # fmt: skip
-        updates = w.imaged_updates
         w.step(order)
         now = w.coverage.best_res_mm2_per_px <= w.res_target
         assert np.array_equal(w.imaged, now)
         changed = not np.array_equal(before, now)
-        assert w.imaged_updates == updates + changed
+        assert not (before & ~now).any()  # nothing imaged is ever lost
+        assert changed == (np.count_nonzero(now) != np.count_nonzero(before))
         changes += changed
     assert changes >= 2  # the walk imaged new wall more than once
