@@ -161,14 +161,15 @@ class Browser:
             "(() => { const a = window.caveswarmViewer; "
             f"return !!({ready}) || !!(a && a.error); }})()"
         )
+        last_error = ""
         while time.perf_counter() - t0 < timeout_s:
             try:
                 if self.evaluate(expr):
                     return time.perf_counter() - t0
-            except CaveswarmError:
-                pass  # the page is between documents
+            except CaveswarmError as e:  # between documents while navigating: ask again
+                last_error = f"; last evaluation: {e}"
             time.sleep(0.02)
-        raise CaveswarmError(f"{url} not ready ({ready}) after {timeout_s} s")
+        raise CaveswarmError(f"{url} not ready ({ready}) after {timeout_s} s{last_error}")
 
     def evaluate(self, expression: str, timeout_s: float = 120.0) -> Any:
         """Value of a JavaScript expression (promises awaited); a thrown error raises."""

@@ -26,9 +26,14 @@ def artifacts(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="module")
 def browser():
-    """A headless Chromium (software WebGL, offline). Skips only where none is installed."""
+    """A headless Chromium (software WebGL, offline). Skips only where none is installed,
+    and fails there instead when CAVESWARM_REQUIRE_BROWSER=1 (set by .ci/run, so that CI can
+    never pass the viewer's tests by skipping them)."""
     if find_chromium() is None:
-        pytest.skip("Debian's chromium is not installed (apt-get install chromium; .ci/run does)")
+        why = "Debian's chromium is not installed (apt-get install chromium; .ci/run does)"
+        if os.environ.get("CAVESWARM_REQUIRE_BROWSER") == "1":
+            pytest.fail(why + ", and CAVESWARM_REQUIRE_BROWSER=1 requires it")
+        pytest.skip(why)
     with Browser(width=1280, height=800) as b:
         yield b
 
